@@ -1,0 +1,305 @@
+"""The ``epicycle`` command line: thin, calls the public API, formats the output.
+
+Errors in the input print one line (``error: …``) naming the field or file and exit with status 2;
+geometry warnings print one line each (``warning: …``).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .errors import EpicycleError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Planetary-gear transmission-error simulation for condition monitoring.",
+    pretty_exceptions_enable=False,
+)
+config_app = typer.Typer(no_args_is_help=True, help="Inspect configurations and presets.")
+app.add_typer(config_app, name="config")
+
+out = Console(highlight=False, soft_wrap=True)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+
+ConfigArg = Annotated[Path | None, typer.Argument(help="configuration TOML file", show_default=False)]
+PresetOpt = Annotated[str | None, typer.Option("--preset", "-p", help="bundled preset name")]
+SetOpt = Annotated[
+    list[str] | None, typer.Option("--set", "-s", help="override: section.key=value (repeatable)")
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="machine-readable output on stdout")]
+
+
+def _load(config: Path | None, preset: str | None, overrides: list[str] | None):
+    from .config import load_config, load_preset, parse_override
+    from .errors import ConfigError
+
+    sets = dict(parse_override(s) for s in overrides or [])
+    if config is not None and preset is not None:
+        raise ConfigError("give a configuration file or --preset, not both")
+    if config is not None:
+        return load_config(config, sets)
+    return load_preset(preset or "paper", sets)
+
+
+def _fmt(x: float | None, digits: int = 5) -> str:
+    if x is None:
+        return "—"
+    if x == 0 or (1e-3 <= abs(x) < 1e6):
+        return f"{x:.{digits}g}"
+    return f"{x:.{digits - 1}e}"
+
+
+# ---------------------------------------------------------------------------- config
+@config_app.command("show")
+def config_show(config: ConfigArg = None, preset: PresetOpt = None, set_: SetOpt = None) -> None:
+    """Print the complete configuration as TOML (loads back to the same object)."""
+    cfg = _load(config, preset, set_)
+    sys.stdout.write(cfg.to_toml())
+
+
+@config_app.command("presets")
+def config_presets() -> None:
+    """List the bundled presets."""
+    from .config import PRESETS, load_preset
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name in PRESETS:
+            out.print(f"{name:15s} {load_preset(name).description}")
+
+
+# ---------------------------------------------------------------------------- info
+@app.command()
+def info(
+    config: ConfigArg = None, preset: PresetOpt = None, set_: SetOpt = None, as_json: JsonOpt = False
+) -> None:
+    """Kinematics: speed and torque ratios, member speeds, mesh and defect frequencies."""
+    from .kinematics import report
+
+    cfg = _load(config, preset, set_)
+    rep = report(cfg)
+    if as_json:
+        sys.stdout.write(json.dumps(rep.as_dict(), indent=2) + "\n")
+        return
+    zs, zp, zr = rep.teeth
+    t = Table(title=f"{cfg.name or 'configuration'}: Z_s/Z_p/Z_r = {zs}/{zp}/{zr}, N = {rep.n_planets}")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    t.add_column("unit")
+    rows = [
+        ("speed ratio 1 + Z_r/Z_s", rep.tooth_ratio, "—"),
+        ("model speed ratio ω_s/ω_c", rep.model_ratio, "—"),
+        ("torque ratio T_c/T_s (loss-free)", rep.torque_ratio, "—"),
+        (f"input member ({rep.drive}) speed", rep.input_speed, "rad/s"),
+        ("sun speed", rep.sun_speed, "rad/s"),
+        ("carrier speed", rep.carrier_speed, "rad/s"),
+        ("planet speed (absolute)", rep.planet_speed, "rad/s"),
+        ("planet speed relative to carrier", rep.planet_speed_relative, "rad/s"),
+    ]
+    for name, val, unit in rows:
+        t.add_row(name, _fmt(val), unit)
+    for name, val in rep.frequencies_hz.items():
+        t.add_row(f"f {name.replace('_', ' ')}", _fmt(val), "Hz")
+    t.add_row("mesh harmonics reaching sun/carrier", ", ".join(map(str, rep.rotational_harmonics)), "of 1–6")
+    t.add_row("fixed-transducer line near f_mesh", f"{rep.fixed_transducer_order}", "× f_c")
+    out.print(t)
+    for note in rep.notes:
+        out.print(f"note: {note}")
+
+
+# ---------------------------------------------------------------------------- simulate
+def _progress_callback(enabled: bool):
+    """A progress callback that shows a rich bar once a run has taken more than 2 s."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    state: dict = {}
+
+    def cb(fraction: float, wall: float) -> None:
+        if not enabled:
+            return
+        if "bar" not in state and wall > 2.0 and fraction < 1.0:
+            bar = Progress(TextColumn("simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                           TimeRemainingColumn(), console=err, transient=True)
+            bar.start()
+            state["bar"], state["task"] = bar, bar.add_task("sim", total=1.0)
+        if "bar" in state:
+            state["bar"].update(state["task"], completed=fraction)
+            if fraction >= 1.0:
+                state["bar"].stop()
+
+    def close() -> None:
+        if "bar" in state:
+            state["bar"].stop()
+
+    return cb, close
+
+
+@app.command()
+def simulate(
+    config: ConfigArg = None,
+    preset: PresetOpt = None,
+    set_: SetOpt = None,
+    duration: Annotated[float, typer.Option(help="model time, s")] = 1.0,
+    fs: Annotated[float, typer.Option(help="output sample rate, Hz")] = 10_000.0,
+    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="write .parquet or .csv")] = None,
+    start: Annotated[float | None, typer.Option(help="summary window start, s")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Simulate and summarise; optionally save all channels."""
+    from .simulation import simulate as run
+
+    cfg = _load(config, preset, set_)
+    if out_path is not None and out_path.suffix.lower() not in (".parquet", ".csv"):
+        raise _usage(f"--out {out_path}: use a .parquet or .csv file name")
+    cb, close = _progress_callback(not as_json and err.is_terminal)
+    try:
+        res = run(cfg, duration, fs, progress=cb)
+    finally:
+        close()
+    if out_path is not None:
+        res.save(out_path)
+    summary = res.summary(start=start)
+    if as_json:
+        if out_path is not None:
+            summary["output"] = str(out_path)
+        sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+        return
+    _print_summary(cfg, res, summary, out_path)
+
+
+def _print_summary(cfg, res, summary, out_path) -> None:
+    lo, hi = summary["window_s"]
+    t = Table(title=f"{cfg.name or 'simulation'}: {lo:.4g}–{hi:.4g} s"
+              + (" — paper_literal (not physically consistent)" if cfg.model.paper_literal else ""))
+    for col in ("channel", "mean", "rms", "peak-to-peak"):
+        t.add_column(col, justify="left" if col == "channel" else "right")
+    keys = ["motor_voltage", "motor_current", "motor_torque", "sun_speed", "carrier_speed",
+            "planet_speed_1", "generator_voltage", "generator_current", "generator_torque",
+            "sun_mesh_force_1", "ring_mesh_force_1", "transmission_error"]
+    for k in keys:
+        s = summary["channels"][k]
+        t.add_row(k, _fmt(s["mean"]), _fmt(s["rms"]), _fmt(s["peak_to_peak"]))
+    out.print(t)
+    e = res.energy
+    out.print(
+        f"energy: input {e.input_work:.6g} J, stored change {e.stored_energy_change:.6g} J, "
+        f"residual {e.residual:.3g} J ({e.relative_residual:.2e} of input)"
+    )
+    s = res.solver
+    out.print(f"solver: {s['backend']} {s['method']} rtol={s['rtol']:g}, {s['steps']} steps, "
+              f"{s['wall_time_s']:.2f} s wall")
+    if out_path is not None:
+        out.print(f"wrote {out_path}")
+
+
+# ---------------------------------------------------------------------------- plot
+@app.command()
+def plot(
+    run_file: Annotated[Path, typer.Argument(help="a result file (.parquet or .csv)")],
+    channels: Annotated[str, typer.Option(help="comma-separated channel names")] = (
+        "sun_speed,motor_current,generator_current"
+    ),
+    out_path: Annotated[Path, typer.Option("--out", "-o", help="PNG file")] = Path("plot.png"),
+    kind: Annotated[str, typer.Option(help="time or spectrum")] = "time",
+    start: Annotated[float | None, typer.Option(help="window start, s")] = None,
+    stop: Annotated[float | None, typer.Option(help="window end, s")] = None,
+    fmax: Annotated[float | None, typer.Option(help="spectrum upper limit, Hz")] = None,
+) -> None:
+    """Plot time traces or spectra of a saved simulation."""
+    from .errors import DataError
+    from .result import SimulationResult
+
+    res = SimulationResult.load(run_file)
+    names = [c.strip() for c in channels.split(",") if c.strip()]
+    missing = [c for c in names if c not in res.channels]
+    if missing:
+        raise DataError(f"{run_file}: no channel {missing[0]!r}")
+    res.plot(names, kind=kind, start=start, stop=stop, fmax=fmax, path=out_path)
+    out.print(f"wrote {out_path}")
+
+
+# ---------------------------------------------------------------------------- demo
+@app.command()
+def demo(fs: Annotated[float, typer.Option(help="sample rate, Hz")] = 10_000.0) -> None:
+    """Simulate the paper's rig healthy and with its planet-1 error, literal and consistent."""
+    from .report import WINDOWS, run_paper_cases
+
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rows, results = run_paper_cases(fs)
+    lit_w, con_w = WINDOWS["paper-literal"][1], WINDOWS["paper"][1]
+    t = Table(title="Founding paper, Table 2: case 1 no error | case 2 e1 = 0.0018 m on planet 1 "
+              f"(means over t ≥ {lit_w:g} s literal, t ≥ {con_w:g} s consistent)")
+    t.add_column("quantity")
+    t.add_column("unit")
+    for head in ("paper 1", "paper 2", "literal 1", "literal 2", "consistent 1", "consistent 2"):
+        t.add_column(head, justify="right")
+    for r in rows:
+        t.add_row(r.name, r.unit, *(_fmt(v) for v in (*r.paper, *r.literal, *r.consistent)))
+    resid = [results[k].energy.relative_residual for k in
+             (("paper-literal", 1), ("paper-literal", 2), ("paper", 1), ("paper", 2))]
+    t.add_row("energy residual / input", "—", "", "", *(f"{x:.2e}" for x in resid))
+    out.print(t)
+    out.print(
+        "literal = the paper's equations as printed (printed radii, no generator reaction torque; "
+        "NOT energy-consistent: the residual is energy its generator creates).\n"
+        "consistent = epicycle's model: base radii from the tooth counts (ratio 1 + 87/18 = 5.833), "
+        "generator torque on the carrier. Neither mode can reproduce the case-2 drops in motor "
+        "current and torque: the load does not change and a defect moves no mean by more than 0.1 %."
+    )
+    out.print(f"({time.perf_counter() - t0:.1f} s)")
+
+
+# ---------------------------------------------------------------------------- entry point
+def _usage(message: str) -> EpicycleError:
+    from .errors import ConfigError
+
+    return ConfigError(message)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    err.print(f"warning: {message}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0, 1 for a solver failure, 2 for bad input)."""
+    from typer.exceptions import Abort, Exit, TyperException
+
+    from .errors import SolverError
+
+    warnings.showwarning = _show_warning
+    try:
+        app(args=argv, standalone_mode=False, prog_name="epicycle")
+    except SolverError as e:
+        err.print(f"error: {e}")
+        return 1
+    except EpicycleError as e:
+        err.print(f"error: {e}")
+        return 2
+    except Exit as e:
+        return e.exit_code
+    except TyperException as e:
+        if type(e).__name__ == "NoArgsIsHelpError":
+            e.show()  # prints the help text
+            return 0
+        err.print(f"error: {e.format_message()}")
+        return getattr(e, "exit_code", 2) or 2
+    except (Abort, KeyboardInterrupt):
+        err.print("error: interrupted")
+        return 130
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,496 @@
+"""Typed, frozen, validated configuration of a planetary-gear simulation.
+
+A :class:`Config` holds everything a simulation needs: the gear set, the mesh model, the input drive
+(DC motor or prescribed torque), the generator and load on the output member, the speed controller,
+the defects and the solver settings. All values are SI (metres, kilograms, seconds, newtons, volts,
+amperes, ohms, henries, radians) unless the field name says otherwise (``_deg``).
+
+Configurations load from TOML files (:func:`load_config`) or bundled presets (:func:`load_preset`),
+accept dotted overrides (``gear_set.sun_teeth=19``) and dump back to TOML (:func:`dump_toml`) so that
+``load(dump(c)) == c``. A TOML file may start with ``extends = "PRESET"`` to change only a few values
+of a preset.
+
+Examples
+--------
+>>> from epicycle.config import load_preset
+>>> cfg = load_preset("nrel-5mw")
+>>> cfg.gear_set.sun_teeth, cfg.gear_set.ring_teeth
+(19, 56)
+>>> cfg.with_overrides({"gear_set.n_planets": 4}).gear_set.n_planets
+Traceback (most recent call last):
+...
+epicycle.errors.ConfigError: gear_set: assembly condition violated: (Z_s + Z_r)·ψ_n/360° = 18.75 is not an integer for planet 2 at 90°, so the planets cannot be assembled there
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import warnings
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import ConfigError, GeometryWarning
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class _Section(BaseModel):
+    """Base of every configuration section: frozen, no unknown keys, no NaN or infinity."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+
+
+class GearSetConfig(_Section):
+    """Geometry and inertia of a single planetary stage.
+
+    Base radii follow the tooth counts, ``r_b = m·z·cos α₀/2``, so the speed ratio is exactly
+    ``1 + Z_r/Z_s``. The operating centre distance ``centre_distance`` (default: the standard
+    sun-planet centre distance ``m·(Z_s + Z_p)/2``) fixes one operating pressure angle per mesh type,
+    ``r_c·cos α_sp = r_bs + r_bp`` and ``r_c·cos α_rp = r_br − r_bp``, which is how profile-shifted
+    sets (``Z_r ≠ Z_s + 2·Z_p``) are described.
+    """
+
+    sun_teeth: Annotated[int, Field(ge=3, description="Z_s")]
+    planet_teeth: Annotated[int, Field(ge=3, description="Z_p")]
+    ring_teeth: Annotated[int, Field(ge=6, description="Z_r")]
+    n_planets: Annotated[int, Field(ge=1, le=24)]
+    planet_positions_deg: tuple[float, ...] | None = Field(
+        default=None, description="angular positions of the planets; default equally spaced"
+    )
+    module: Positive = Field(description="transverse module m, m")
+    pressure_angle_deg: Annotated[float, Field(gt=0, lt=45)] = Field(
+        description="standard (generating) transverse pressure angle α₀, degrees"
+    )
+    centre_distance: Positive | None = Field(
+        default=None, description="operating centre distance a_w (= carrier radius r_c), m"
+    )
+    profile_shifted: bool = Field(
+        default=False,
+        description="the set is profile-shifted: Z_r ≠ Z_s + 2·Z_p is allowed (needs centre_distance)",
+    )
+    sun_mesh_pressure_angle_deg: Annotated[float, Field(gt=0, lt=60)] | None = Field(
+        default=None, description="stated operating pressure angle of the sun-planet mesh (checked)"
+    )
+    ring_mesh_pressure_angle_deg: Annotated[float, Field(gt=0, lt=60)] | None = Field(
+        default=None, description="stated operating pressure angle of the ring-planet mesh (checked)"
+    )
+    sun_pitch_radius: Positive | None = Field(
+        default=None, description="stated sun pitch radius, m (checked; used by paper_literal)"
+    )
+    planet_pitch_radius: Positive | None = Field(
+        default=None, description="stated planet pitch radius, m (checked; used by paper_literal)"
+    )
+    carrier_radius: Positive | None = Field(
+        default=None, description="stated carrier radius, m (checked; used by paper_literal)"
+    )
+    sun_mass: NonNegative | None = Field(default=None, description="kg (not used torsionally)")
+    planet_mass: NonNegative = Field(description="kg; adds N·m_p·r_c² to the carrier inertia")
+    ring_mass: NonNegative | None = Field(default=None, description="kg (not used torsionally)")
+    sun_inertia: Positive = Field(description="polar moment of inertia, kg·m²")
+    planet_inertia: Positive = Field(description="polar moment of inertia of one planet, kg·m²")
+    carrier_inertia: Positive = Field(description="kg·m², without the planets")
+    ring_inertia: Positive | None = Field(default=None, description="kg·m² (torsional ring only)")
+    ring_support: Literal["fixed", "torsional"] = "fixed"
+    ring_support_stiffness: NonNegative = Field(default=0.0, description="N·m/rad")
+    ring_support_damping: NonNegative = Field(default=0.0, description="N·m·s/rad")
+    strict: bool = Field(
+        default=True, description="geometry violations are errors (true) or warnings (false)"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> GearSetConfig:
+        if self.planet_positions_deg is not None and len(self.planet_positions_deg) != self.n_planets:
+            raise ValueError(
+                f"planet_positions_deg has {len(self.planet_positions_deg)} entries but "
+                f"n_planets = {self.n_planets}"
+            )
+        if self.ring_support == "torsional":
+            if self.ring_inertia is None:
+                raise ValueError("ring_inertia is required when ring_support = 'torsional'")
+            if self.ring_support_stiffness <= 0:
+                raise ValueError("ring_support_stiffness must be > 0 when ring_support = 'torsional'")
+        from .geometry import geometry_violations
+
+        for message in geometry_violations(self):
+            if self.strict:
+                raise ValueError(message)
+            warnings.warn(f"gear_set: {message}", GeometryWarning, stacklevel=2)
+        return self
+
+
+class MeshConfig(_Section):
+    """Mesh stiffness, damping, phasing and contact non-linearities (per mesh type)."""
+
+    sun_stiffness: Positive = Field(description="mean sun-planet mesh stiffness, N/m")
+    ring_stiffness: Positive = Field(description="mean ring-planet mesh stiffness, N/m")
+    stiffness_model: Literal["constant", "sinusoidal", "rectangular"] = "constant"
+    stiffness_variation: Annotated[float, Field(ge=0, lt=1)] = Field(
+        default=0.0,
+        description="sinusoidal: S_a/S_m; rectangular: (k_max − k_min)/k_mean",
+    )
+    stiffness_phase_deg: float = Field(default=0.0, description="φ₀ of the sinusoidal model")
+    sun_contact_ratio: Annotated[float, Field(gt=1, lt=2)] | None = Field(
+        default=None, description="ε_α of the sun mesh; default from standard addenda"
+    )
+    ring_contact_ratio: Annotated[float, Field(gt=1, lt=2)] | None = Field(
+        default=None, description="ε_α of the ring mesh; default from standard addenda"
+    )
+    transition_width: Annotated[float, Field(ge=0, le=0.2)] = Field(
+        default=0.02, description="rectangular model: width of each tooth-pair change, mesh periods"
+    )
+    damping_ratio: NonNegative = Field(
+        default=0.05, description="ζ: c = 2ζ·sqrt(k_mean·m_e) per mesh unless given below"
+    )
+    sun_damping: NonNegative | None = Field(default=None, description="N·s/m, overrides ζ")
+    ring_damping: NonNegative | None = Field(default=None, description="N·s/m, overrides ζ")
+    phasing: Literal["sequential", "in_phase"] = Field(
+        default="sequential", description="planet mesh phasing from the positions, or all in phase"
+    )
+    sun_ring_phase: float = Field(
+        default=0.0, description="γ_rs: ring-mesh phase behind the sun mesh of one planet, periods"
+    )
+    tooth_separation: bool = Field(default=False, description="no tensile mesh force")
+    backlash: NonNegative = Field(default=0.0, description="total backlash along the line of action, m")
+
+
+class MotorConfig(_Section):
+    """The input drive: a DC motor (armature circuit, eqs. 9–10) or a prescribed torque."""
+
+    kind: Literal["dc_motor", "torque"] = "dc_motor"
+    resistance: Positive = Field(default=1.0, description="armature resistance R_a, Ω")
+    inductance: Positive = Field(default=1e-3, description="armature inductance L_a, H")
+    torque_constant: Positive = Field(default=1.0, description="k_t, N·m/A")
+    back_emf_constant: Positive = Field(default=1.0, description="k_b, V·s/rad")
+    voltage: float = Field(default=0.0, description="constant supply voltage without controller, V")
+    torque: float = Field(default=0.0, description="kind = 'torque': constant input torque, N·m")
+    torque_file: str | None = Field(
+        default=None, description="kind = 'torque': CSV/Parquet with columns time, torque"
+    )
+    inertia: NonNegative = Field(default=0.0, description="rotor inertia added to the input, kg·m²")
+    friction: NonNegative = Field(default=0.0, description="viscous friction, N·m·s/rad")
+
+
+class GeneratorConfig(_Section):
+    """DC generator on the output member into a resistive load (eqs. 11–12)."""
+
+    enabled: bool = True
+    back_emf_constant: Positive = Field(default=1.0, description="K_bg, V·s/rad (= N·m/A)")
+    armature_resistance: NonNegative = Field(default=0.0, description="Ω")
+    load_resistance: Positive = Field(default=10.0, description="R, Ω")
+    inductance: Positive = Field(default=1e-3, description="H")
+    reaction_torque: bool = Field(
+        default=True, description="apply K_bg·i_g on the shaft (the paper's eq. 7 omits it)"
+    )
+    inertia: NonNegative = Field(default=0.0, description="added to the output member, kg·m²")
+    friction: NonNegative = Field(default=0.0, description="viscous friction, N·m·s/rad")
+
+
+class LoadConfig(_Section):
+    """External load torque on the output member, besides the generator."""
+
+    torque: float = Field(default=0.0, description="constant load torque, N·m")
+
+
+class ControllerConfig(_Section):
+    """PI speed controller: measures the input-member speed, sets the motor voltage."""
+
+    enabled: bool = False
+    set_point: float = Field(default=0.0, description="input-member speed set point, rad/s")
+    kp: NonNegative = Field(default=0.0, description="V/(rad/s)")
+    ki: NonNegative = Field(default=0.0, description="V/rad")
+    voltage_min: float | None = Field(default=None, description="V; none = unlimited")
+    voltage_max: float | None = Field(default=None, description="V; none = unlimited")
+    anti_windup: NonNegative = Field(
+        default=10.0, description="back-calculation gain 1/T_t, 1/s (acts only when saturated)"
+    )
+
+    @model_validator(mode="after")
+    def _limits(self) -> ControllerConfig:
+        if (
+            self.voltage_min is not None
+            and self.voltage_max is not None
+            and self.voltage_min >= self.voltage_max
+        ):
+            raise ValueError(
+                f"voltage_min ({self.voltage_min}) must be below voltage_max ({self.voltage_max})"
+            )
+        return self
+
+
+class SinusoidalError(_Section):
+    """Distributed composite transmission error on one planet's meshes (the paper's eqs. 3–4).
+
+    ``e(φ) = amplitude·sin(order·φ + phase)``, where φ is the mesh angle (2π per mesh period) of that
+    mesh, so ``order = 1`` is the mesh frequency and ``order = 1/Z_p`` once per planet revolution.
+    """
+
+    kind: Literal["sinusoidal"] = "sinusoidal"
+    planet: Annotated[int, Field(ge=1)] = Field(description="planet number, from 1")
+    mesh: Literal["sun", "ring", "both"] = "both"
+    amplitude: float = Field(description="m")
+    order: Positive = Field(default=1.0, description="multiple of the mesh frequency")
+    phase_deg: float = 0.0
+
+
+Defect = SinusoidalError
+
+
+class ModelConfig(_Section):
+    """Which equations are solved."""
+
+    drive: Literal["sun", "carrier"] = Field(
+        default="sun", description="driven (input) member; the other one is the output"
+    )
+    paper_literal: bool = Field(
+        default=False,
+        description=(
+            "reproduce the founding paper's equations as printed: pitch radii as base radii, carrier "
+            "arm r_c·cos α, no generator reaction torque, excitation at a constant mesh frequency. "
+            "Not energy-consistent; for the reproduction report only."
+        ),
+    )
+    mesh_phase: Literal["angle", "time"] = Field(
+        default="angle",
+        description="mesh cycle from the gear angles, or from time at the nominal mesh frequency",
+    )
+    nominal_input_speed: Positive | None = Field(
+        default=None,
+        description="input-member speed for the time-based mesh phase and `info`, rad/s; "
+        "default the controller set point",
+    )
+
+
+class SolverConfig(_Section):
+    """Time integration (CyRK's compiled explicit Runge–Kutta or implicit solvers)."""
+
+    method: Literal["DOP853", "RK45", "RK23", "LSODA", "Radau", "BDF"] = "DOP853"
+    rtol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
+    atol: Annotated[float, Field(gt=0, lt=1)] = Field(
+        default=1e-8, description="relative to each state's characteristic scale"
+    )
+    max_step: Positive | None = Field(default=None, description="s; default a quarter mesh period")
+    chunk: Positive = Field(default=0.5, description="integration segment, s of model time")
+    initial_state: Literal["rest", "operating_point"] = "rest"
+    max_steps_per_chunk: Annotated[int, Field(ge=100)] = 5_000_000
+
+
+class Config(_Section):
+    """A complete, validated simulation configuration."""
+
+    name: str = ""
+    description: str = ""
+    gear_set: GearSetConfig
+    mesh: MeshConfig
+    motor: MotorConfig = MotorConfig()
+    generator: GeneratorConfig = GeneratorConfig()
+    load: LoadConfig = LoadConfig()
+    controller: ControllerConfig = ControllerConfig()
+    defects: tuple[Defect, ...] = ()
+    model: ModelConfig = ModelConfig()
+    solver: SolverConfig = SolverConfig()
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> Config:
+        gs = self.gear_set
+        for i, d in enumerate(self.defects):
+            if d.planet > gs.n_planets:
+                raise ValueError(
+                    f"defects[{i}].planet = {d.planet} but the set has {gs.n_planets} planets"
+                )
+        motor = self.motor
+        if motor.kind == "dc_motor":
+            if not math.isclose(motor.torque_constant, motor.back_emf_constant, rel_tol=1e-9):
+                if not self.model.paper_literal:
+                    raise ValueError(
+                        f"motor.torque_constant ({motor.torque_constant}) must equal "
+                        f"motor.back_emf_constant ({motor.back_emf_constant}) in SI units; "
+                        "otherwise the motor creates or destroys energy"
+                    )
+        else:
+            if self.controller.enabled:
+                raise ValueError("controller.enabled needs motor.kind = 'dc_motor'")
+            if motor.torque_file is not None and motor.torque != 0.0:
+                raise ValueError("give either motor.torque or motor.torque_file, not both")
+        if self.model.paper_literal:
+            missing = [
+                k
+                for k in ("sun_pitch_radius", "planet_pitch_radius", "carrier_radius")
+                if getattr(gs, k) is None
+            ]
+            if missing:
+                raise ValueError(f"model.paper_literal needs gear_set.{', gear_set.'.join(missing)}")
+            if gs.ring_support != "fixed":
+                raise ValueError("model.paper_literal needs gear_set.ring_support = 'fixed'")
+            if self.model.drive != "sun":
+                raise ValueError("model.paper_literal needs model.drive = 'sun' (the paper's rig)")
+            if self.generator.reaction_torque or self.model.mesh_phase != "time":
+                raise ValueError(
+                    "model.paper_literal uses the printed equations: set "
+                    "generator.reaction_torque = false and model.mesh_phase = 'time'"
+                )
+        if self.nominal_input_speed is None and self.model.mesh_phase == "time":
+            raise ValueError(
+                "model.mesh_phase = 'time' needs a speed: model.nominal_input_speed or an enabled "
+                "controller's set_point"
+            )
+        return self
+
+    # ------------------------------------------------------------------ convenience
+    @property
+    def nominal_input_speed(self) -> float | None:
+        """Input-member speed used for the nominal kinematics, rad/s (None if none is defined)."""
+        if self.model.nominal_input_speed is not None:
+            return self.model.nominal_input_speed
+        if self.controller.enabled and self.controller.set_point > 0:
+            return self.controller.set_point
+        return None
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Config:
+        """Return a copy with dotted-key overrides applied, e.g. ``{"mesh.backlash": 1e-5}``."""
+        data = self.model_dump(mode="python")
+        apply_overrides(data, overrides)
+        return validate_config(data)
+
+    def to_toml(self) -> str:
+        """The complete configuration as TOML text (loads back to an equal object)."""
+        return dump_toml(self)
+
+
+# ---------------------------------------------------------------------- loading and dumping
+
+PRESETS = ("paper", "paper-literal", "nrel-5mw", "dtu-5mw")
+
+
+def _format_validation_error(err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-after"))
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif e["type"] == "missing":
+            msg = "required value missing"
+        inp = e.get("input")
+        shown = "" if e["type"] in ("missing", "value_error") or isinstance(inp, dict) else f" (got {inp!r})"
+        parts.append(f"{loc}: {msg}{shown}" if loc else f"{msg}{shown}")
+    return "; ".join(parts)
+
+
+def validate_config(data: dict[str, Any], source: str = "") -> Config:
+    """Validate a plain dictionary into a :class:`Config`, raising :class:`ConfigError`."""
+    try:
+        return Config.model_validate(data)
+    except ValidationError as err:
+        prefix = f"{source}: " if source else ""
+        raise ConfigError(prefix + _format_validation_error(err)) from None
+
+
+def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _preset_text(name: str) -> str:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; available: {', '.join(PRESETS)}")
+    return resources.files("epicycle.presets").joinpath(f"{name}.toml").read_text("utf-8")
+
+
+def _load_dict(text: str, source: str, base_dir: Path | None, depth: int = 0) -> dict[str, Any]:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{source}: not valid TOML: {err}") from None
+    parent = data.pop("extends", None)
+    if parent is not None:
+        if not isinstance(parent, str) or depth > 8:
+            raise ConfigError(f"{source}: extends must name a preset (got {parent!r})")
+        data = _deep_merge(_load_dict(_preset_text(parent), parent, None, depth + 1), data)
+    motor = data.get("motor")
+    if base_dir is not None and isinstance(motor, dict) and isinstance(motor.get("torque_file"), str):
+        path = Path(motor["torque_file"])
+        if not path.is_absolute():
+            motor["torque_file"] = str((base_dir / path).resolve())
+    return data
+
+
+def load_preset(name: str, overrides: dict[str, Any] | None = None) -> Config:
+    """Load a bundled preset (``paper``, ``paper-literal``, ``nrel-5mw``, ``dtu-5mw``)."""
+    data = _load_dict(_preset_text(name), f"preset {name}", None)
+    if overrides:
+        apply_overrides(data, overrides)
+    return validate_config(data, f"preset {name}")
+
+
+def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:
+    """Load a TOML configuration file (relative file paths inside resolve against its folder)."""
+    path = Path(path)
+    try:
+        text = path.read_text("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{path}: cannot read: {err}") from None
+    data = _load_dict(text, str(path), path.parent)
+    if overrides:
+        apply_overrides(data, overrides)
+    return validate_config(data, str(path))
+
+
+def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> None:
+    """Set dotted keys (``section.key``) in a nested configuration dictionary, in place."""
+    for dotted, value in overrides.items():
+        keys = dotted.split(".")
+        if not all(keys):
+            raise ConfigError(f"--set {dotted}: malformed key")
+        node = data
+        for k in keys[:-1]:
+            child = node.get(k)
+            if child is None:
+                child = node[k] = {}
+            if not isinstance(child, dict):
+                raise ConfigError(f"--set {dotted}: {k} is not a section")
+            node = child
+        node[keys[-1]] = value
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse ``key=value`` from the command line; the value is read as a TOML value if it can be.
+
+    >>> parse_override("mesh.backlash=2e-5")
+    ('mesh.backlash', 2e-05)
+    >>> parse_override("model.drive=carrier")
+    ('model.drive', 'carrier')
+    """
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ConfigError(f"--set {text!r}: expected section.key=value")
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def dump_toml(config: Config) -> str:
+    """Serialise a configuration to TOML. Unset optional values (None) are omitted."""
+    data = config.model_dump(mode="json", exclude_none=True)
+    return tomli_w.dumps(data)
+
+
+def config_from_toml(text: str, source: str = "<toml>") -> Config:
+    """Parse TOML text (as written by :func:`dump_toml`) into a :class:`Config`."""
+    return validate_config(_load_dict(text, source, None), source)

@@ -1,0 +1,27 @@
+"""Exception and warning types raised by epicycle.
+
+Every error message names the field, file or quantity concerned, the value found and what is
+allowed, so that the command-line interface can print it as one line.
+"""
+
+from __future__ import annotations
+
+
+class EpicycleError(Exception):
+    """Base class of all errors raised by epicycle."""
+
+
+class ConfigError(EpicycleError, ValueError):
+    """An invalid configuration value, an unknown key, or an unreadable configuration file."""
+
+
+class DataError(EpicycleError, ValueError):
+    """A data file that cannot be read or does not contain what is needed."""
+
+
+class SolverError(EpicycleError, RuntimeError):
+    """The time integration failed: divergence, step-size collapse or too many steps."""
+
+
+class GeometryWarning(UserWarning):
+    """A gear-geometry rule is violated but the configuration asked for warnings, not errors."""

@@ -1,0 +1,151 @@
+"""Kinematics of a planetary stage with a fixed ring: ratios, speeds, mesh and fault frequencies.
+
+Willis relations (physics-notes §1, §5, §6); ``f`` are rotation frequencies in Hz, positive in the
+sense of the input.
+
+Examples
+--------
+NREL 5 MW stage 1 at 12.1 rpm carrier speed (physics-notes §6 worked example):
+
+>>> ff = fault_frequencies(19, 17, 56, 3, 12.1 / 60)
+>>> round(ff["mesh"], 3), round(ff["sun_local"], 4), round(ff["planet_pass"], 3)
+(11.293, 1.7832, 0.605)
+>>> rotational_harmonics(19, 3, 6)
+[3, 6]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+
+def speed_ratio(sun_teeth: int, ring_teeth: int) -> float:
+    """Sun-to-carrier speed ratio with the ring fixed, ``1 + Z_r/Z_s`` (also the torque ratio).
+
+    >>> speed_ratio(18, 87)
+    5.833333333333333
+    """
+    return 1.0 + ring_teeth / sun_teeth
+
+
+def fault_frequencies(
+    sun_teeth: int, planet_teeth: int, ring_teeth: int, n_planets: int, carrier_hz: float
+) -> dict[str, float]:
+    """Characteristic frequencies (Hz) for a carrier rotating at ``carrier_hz`` (ring fixed).
+
+    Returns
+    -------
+    dict
+        ``carrier``, ``sun`` (absolute), ``planet`` (absolute, negative: against the carrier),
+        ``planet_relative`` (to the carrier), ``mesh = Z_r·f_c``, ``sun_local = N·f_m/Z_s``,
+        ``planet_local = f_m/Z_p`` (one flank), ``planet_both_flanks = 2·f_m/Z_p``,
+        ``ring_local = N·f_c``, ``planet_pass = N·f_c``.
+    """
+    f_c = carrier_hz
+    f_m = ring_teeth * f_c
+    return {
+        "carrier": f_c,
+        "sun": f_c * speed_ratio(sun_teeth, ring_teeth),
+        "planet": f_c * (1.0 - ring_teeth / planet_teeth),
+        "planet_relative": -f_c * ring_teeth / planet_teeth,
+        "mesh": f_m,
+        "sun_local": n_planets * f_m / sun_teeth,
+        "planet_local": f_m / planet_teeth,
+        "planet_both_flanks": 2.0 * f_m / planet_teeth,
+        "ring_local": n_planets * f_c,
+        "planet_pass": n_planets * f_c,
+    }
+
+
+def rotational_harmonics(sun_teeth: int, n_planets: int, max_harmonic: int = 6) -> list[int]:
+    """Mesh harmonics l that reach the rotational (sun/carrier) response: ``l·Z_s ≡ 0 (mod N)``.
+
+    The others cancel in the net sun and carrier torque and drive only planet modes
+    (Parker 2000; physics-notes §5).
+    """
+    return [h for h in range(1, max_harmonic + 1) if (h * sun_teeth) % n_planets == 0]
+
+
+def fixed_transducer_line(ring_teeth: int, n_planets: int) -> int:
+    """Carrier order of the dominant line near the mesh frequency seen by a fixed transducer: the
+    multiple of N closest to Z_r (McFadden & Smith 1985; physics-notes §6).
+
+    >>> fixed_transducer_line(56, 3)
+    57
+    """
+    k = round(ring_teeth / n_planets)
+    return int(k * n_planets)
+
+
+@dataclass(frozen=True)
+class KinematicsReport:
+    """The kinematics of a configuration at its nominal input speed (what ``epicycle info`` prints)."""
+
+    teeth: tuple[int, int, int]
+    n_planets: int
+    drive: str
+    tooth_ratio: float
+    model_ratio: float
+    torque_ratio: float
+    input_speed: float | None
+    sun_speed: float | None
+    carrier_speed: float | None
+    planet_speed: float | None
+    planet_speed_relative: float | None
+    frequencies_hz: dict[str, float]
+    rotational_harmonics: list[int]
+    fixed_transducer_order: int
+    paper_literal: bool
+    notes: list[str]
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def report(config) -> KinematicsReport:
+    """Kinematics of ``config`` with the model's own radii (the literal mode's differ)."""
+    from .geometry import derive_geometry
+
+    gs = config.gear_set
+    literal = config.model.paper_literal
+    geo = derive_geometry(gs, literal=literal)
+    zs, zp, zr, n = gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets
+    tooth = speed_ratio(zs, zr)
+    notes = []
+    w_in = config.nominal_input_speed
+    drive = config.model.drive
+    if w_in is None:
+        w_s = w_c = w_p = w_rel = None
+        freqs: dict[str, float] = {}
+        notes.append("no nominal speed: set model.nominal_input_speed or a controller set point")
+    else:
+        w_c = w_in if drive == "carrier" else w_in / geo.ratio
+        w_s = w_c * geo.ratio
+        w_p = w_c * geo.planet_ratio
+        w_rel = w_p - w_c
+        freqs = fault_frequencies(zs, zp, zr, n, w_c / (2 * math.pi))
+    if literal:
+        notes.append(
+            f"paper_literal: the printed radii give ratio {geo.ratio:.4f}, the tooth counts "
+            f"{tooth:.4f}; frequencies use the model's carrier speed with the tooth counts, and the "
+            "mesh is excited at the constant nominal mesh frequency (not physically consistent)"
+        )
+    return KinematicsReport(
+        teeth=(zs, zp, zr),
+        n_planets=n,
+        drive=drive,
+        tooth_ratio=tooth,
+        model_ratio=geo.ratio,
+        torque_ratio=geo.ratio,
+        input_speed=w_in,
+        sun_speed=w_s,
+        carrier_speed=w_c,
+        planet_speed=w_p,
+        planet_speed_relative=w_rel,
+        frequencies_hz=freqs,
+        rotational_harmonics=rotational_harmonics(zs, n),
+        fixed_transducer_order=fixed_transducer_line(zr, n),
+        paper_literal=literal,
+        notes=notes,
+    )

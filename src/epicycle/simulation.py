@@ -1,0 +1,331 @@
+"""Time integration of the model and the :class:`SimulationResult` it returns.
+
+The integrator is CyRK's compiled C++ solver suite (DOP853 by default) driving the numba-compiled
+right-hand side through a C callback: no Python runs inside the time loop. The run is split into
+segments of ``solver.chunk`` seconds of model time (fixed by the configuration, so the same inputs
+always give the same outputs); between segments the state is checked and progress is reported.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import __version__
+from .config import Config
+from .errors import ConfigError, SolverError
+from .result import EnergyLedger, SimulationResult
+
+_METHODS = {"RK23": 3, "RK45": 4, "DOP853": 5, "BDF": 6, "LSODA": 7, "Radau": 8}
+
+
+@dataclass(frozen=True)
+class _Scales:
+    deflection: float
+    velocity: float
+    current_a: float
+    voltage: float
+    current_g: float
+    energy: float
+
+
+def _initial_state(config: Config, model, op) -> np.ndarray:
+    from .model import I_VS, I_WC, I_XP, I_XS, idx_ctrl, idx_ia, idx_ig, idx_ring
+
+    n = model.n_planets
+    y0 = np.zeros(model.n_state)
+    if config.solver.initial_state == "rest":
+        return y0
+    g = model.geometry
+    f = op.mesh_force
+    d_s = f / config.mesh.sun_stiffness
+    d_r = f / config.mesh.ring_stiffness
+    x_r = 0.0
+    if model.ring_free:
+        theta_r = -n * f * g.r_br / config.gear_set.ring_support_stiffness
+        x_r = g.r_br * theta_r
+    x_n = x_r - d_r
+    y0[I_WC] = op.carrier_speed
+    y0[I_XS] = d_s - x_n
+    y0[I_VS] = 0.0
+    y0[I_XP:I_XP + n] = x_n
+    y0[idx_ring(n)] = x_r
+    y0[idx_ia(n)] = op.motor_current
+    y0[idx_ctrl(n)] = op.motor_voltage
+    y0[idx_ig(n)] = op.generator_current
+    return y0
+
+
+def _tolerance_scales(config: Config, model, op) -> _Scales:
+    k_min = min(config.mesh.sun_stiffness, config.mesh.ring_stiffness)
+    te = max((abs(d.amplitude) for d in config.defects), default=0.0)
+    defl = max(abs(op.mesh_force) / k_min, te, 1e-9) if op is not None else max(te, 1e-6)
+    omega_n = math.sqrt(config.mesh.sun_stiffness / model.masses[2])
+    power = abs(op.input_torque * op.input_speed) if op is not None else 0.0
+    return _Scales(
+        deflection=defl,
+        velocity=defl * omega_n,
+        current_a=max(abs(op.motor_current), 1.0) if op else 1.0,
+        voltage=max(abs(op.motor_voltage), 1.0) if op else 1.0,
+        current_g=max(abs(op.generator_current), 1.0) if op else 1.0,
+        energy=max(power, 1.0),
+    )
+
+
+def _atols(model, scales: _Scales, atol: float) -> np.ndarray:
+    from .model import I_THC, I_VS, I_WC, I_XP, I_XS, idx_ctrl, idx_ia, idx_ig, idx_ledger, idx_ring
+
+    n = model.n_planets
+    s = np.ones(model.n_state)
+    s[I_THC], s[I_WC] = 1.0, 1.0
+    s[I_XS], s[I_VS] = scales.deflection, scales.velocity
+    s[I_XP:I_XP + n] = scales.deflection
+    s[I_XP + n:I_XP + 2 * n] = scales.velocity
+    s[idx_ring(n)], s[idx_ring(n) + 1] = scales.deflection, scales.velocity
+    s[idx_ia(n)], s[idx_ctrl(n)], s[idx_ig(n)] = scales.current_a, scales.voltage, scales.current_g
+    s[idx_ledger(n):] = scales.energy
+    return atol * s
+
+
+class _Solver:
+    """Thin ctypes binding to CyRK's C solver entry point (no numba compilation of the driver)."""
+
+    def __init__(self) -> None:
+        from CyRK.nb import numba_solver as ns
+
+        self._ns = ns
+
+    def solve(
+        self,
+        address: int,
+        t0: float,
+        t1: float,
+        y0: np.ndarray,
+        method: int,
+        params: np.ndarray,
+        t_eval: np.ndarray,
+        rtol: float,
+        atols: np.ndarray,
+        max_step: float,
+        max_steps: int,
+    ) -> tuple[np.ndarray, np.ndarray, int, bool, str]:
+        ns = self._ns
+        rt = np.array([rtol])
+        ptr = ns.c_numba_cysolve_ivp(
+            address, t0, t1, y0.ctypes.data, y0.size, method, t_eval.size, 0,
+            params.ctypes.data, params.size * 8, max_steps, 4000, False,
+            t_eval.ctypes.data, t_eval.size, None, None, 0,
+            rt.ctypes.data, 1, atols.ctypes.data, atols.size, max_step, 0.0, False,
+        )
+        if not ptr:
+            raise SolverError("the ODE solver could not be created")
+        try:
+            ok = bool(ns.c_get_success(ptr))
+            steps = int(ns.c_get_steps(ptr))
+            size, ndy = int(ns.c_get_size(ptr)), int(ns.c_get_num_dy(ptr))
+            message = ""
+            if not ok:
+                buf = ctypes.create_string_buffer(256)
+                ns.c_get_msg_buf(ptr, ctypes.addressof(buf), 256)
+                message = buf.value.decode(errors="replace")
+            if size:
+                t = np.ctypeslib.as_array(ns.c_get_t_ptr(ptr), (size,)).copy()
+                y = np.ctypeslib.as_array(ns.c_get_y_ptr(ptr), (size, ndy)).copy()
+            else:
+                t, y = np.empty(0), np.empty((0, y0.size))
+        finally:
+            ns.c_free(ptr)
+        return t, y, steps, ok, message
+
+
+def simulate(
+    config: Config,
+    duration: float,
+    fs: float,
+    *,
+    progress: Callable[[float, float], None] | None = None,
+) -> SimulationResult:
+    """Simulate the configured gear set for ``duration`` seconds, sampled at ``fs``.
+
+    Parameters
+    ----------
+    config : Config
+        Validated configuration (see :mod:`epicycle.config`).
+    duration : float
+        Model time, s. Samples are at ``k/fs`` for ``k = 0 … round(duration·fs) − 1``.
+    fs : float
+        Output sample rate, Hz.
+    progress : callable, optional
+        Called as ``progress(fraction_done, wall_seconds)`` after every integration segment.
+
+    Returns
+    -------
+    SimulationResult
+        Named channels, energy ledger, configuration, version and solver statistics.
+
+    Raises
+    ------
+    SolverError
+        When the integration fails or the state diverges (never NaNs in the output).
+
+    Examples
+    --------
+    >>> from epicycle import load_preset, simulate
+    >>> res = simulate(load_preset("paper"), duration=0.05, fs=2000)
+    >>> res["sun_speed"].shape
+    (100,)
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"duration must be a positive number of seconds (got {duration})")
+    if not (math.isfinite(fs) and fs > 0):
+        raise ConfigError(f"fs must be a positive sample rate in Hz (got {fs})")
+    n_samples = int(round(duration * fs))
+    if n_samples < 2:
+        raise ConfigError(f"duration·fs = {duration * fs:.3g}: at least 2 samples are needed")
+    if n_samples > 200_000_000:
+        raise ConfigError(f"duration·fs = {n_samples} samples is too many for one run")
+
+    wall0 = time.perf_counter()
+    from .machines import operating_point
+    from .model import build_model, rhs_address
+
+    series = None
+    if config.motor.kind == "torque" and config.motor.torque_file is not None:
+        from .io import read_torque_series
+
+        series = read_torque_series(config.motor.torque_file)
+    model = build_model(config, series)
+    address = rhs_address()
+    load_time = time.perf_counter() - wall0
+    try:
+        op = operating_point(config, model)
+    except ConfigError:
+        if config.solver.initial_state == "operating_point":
+            raise
+        op = None
+    y = _initial_state(config, model, op) if op is not None else np.zeros(model.n_state)
+    scales = _tolerance_scales(config, model, op)
+    atols = _atols(model, scales, config.solver.atol)
+    solver = config.solver
+    max_step = solver.max_step
+    if max_step is None:
+        max_step = 1.0 / (8.0 * model.mesh_frequency_nominal) if model.mesh_frequency_nominal > 0 else np.inf
+
+    t_all = np.arange(n_samples) / fs
+    per_chunk = max(1, int(round(solver.chunk * fs)))
+    y_out = np.empty((n_samples, model.n_state))
+    y_out[0] = y
+    backend = _Solver()
+    steps = 0
+    chunks = 0
+    i0 = 0
+    params = model.params
+    while i0 < n_samples - 1:
+        i1 = min(i0 + per_chunk, n_samples - 1)
+        t_eval = np.ascontiguousarray(t_all[i0:i1 + 1])
+        t, ys, st, ok, message = backend.solve(
+            address, t_eval[0], t_eval[-1], np.ascontiguousarray(y), _METHODS[solver.method],
+            params, t_eval, solver.rtol, atols, max_step, solver.max_steps_per_chunk,
+        )
+        steps += st
+        chunks += 1
+        if not ok or ys.shape[0] != t_eval.size:
+            raise SolverError(
+                f"integration failed between t = {t_eval[0]:.6g} s and {t_eval[-1]:.6g} s after "
+                f"{steps} steps: {message or 'incomplete output'} "
+                "(the model may be unstable; check stiffness, damping and tolerances)"
+            )
+        if not np.all(np.isfinite(ys)):
+            bad = int(np.argmax(~np.all(np.isfinite(ys), axis=1)))
+            raise SolverError(f"the solution diverged (non-finite state) at t = {t[bad]:.6g} s")
+        y_out[i0 + 1:i1 + 1] = ys[1:, : model.n_state]
+        y = ys[-1, : model.n_state].copy()
+        i0 = i1
+        if progress is not None:
+            progress(i1 / (n_samples - 1), time.perf_counter() - wall0)
+    wall = time.perf_counter() - wall0
+
+    stats = {
+        "backend": "CyRK",
+        "method": solver.method,
+        "rtol": solver.rtol,
+        "atol": solver.atol,
+        "max_step": float(max_step),
+        "steps": steps,
+        "segments": chunks,
+        "samples": n_samples,
+        "wall_time_s": wall,
+        "load_time_s": load_time,
+    }
+    return _assemble(config, model, t_all, y_out, stats)
+
+
+def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) -> SimulationResult:
+    from .model import (
+        I_THC,
+        I_VS,
+        I_WC,
+        I_XP,
+        I_XS,
+        KERNEL_SCALARS,
+        LEDGER,
+        evaluate_samples,
+        idx_ia,
+        idx_ig,
+        idx_ledger,
+        idx_ring,
+    )
+
+    n = model.n_planets
+    g = model.geometry
+    cs, cr = math.cos(g.alpha_sun), math.cos(g.alpha_ring)
+    k = evaluate_samples(t, np.ascontiguousarray(y), model.params)
+    if not np.all(np.isfinite(k)):
+        raise SolverError("the solution diverged: non-finite mesh forces")
+    th_c, w_c = y[:, I_THC], y[:, I_WC]
+    ch: dict[str, np.ndarray] = {
+        "carrier_angle": th_c,
+        "carrier_speed": w_c,
+        "sun_angle": (y[:, I_XS] + (cs + cr) * g.r_c * th_c) / g.r_bs,
+        "sun_speed": (y[:, I_VS] + (cs + cr) * g.r_c * w_c) / g.r_bs,
+    }
+    for j in range(n):
+        ch[f"planet_angle_{j + 1}"] = (y[:, I_XP + j] - cr * g.r_c * th_c) / g.r_bp
+        ch[f"planet_speed_{j + 1}"] = (y[:, I_XP + n + j] - cr * g.r_c * w_c) / g.r_bp
+    if model.ring_free:
+        ch["ring_angle"] = y[:, idx_ring(n)] / g.r_br
+        ch["ring_speed"] = y[:, idx_ring(n) + 1] / g.r_br
+    for block, name in enumerate(
+        ("sun_mesh_deflection", "ring_mesh_deflection", "sun_mesh_force", "ring_mesh_force",
+         "sun_mesh_stiffness", "ring_mesh_stiffness")
+    ):
+        for j in range(n):
+            ch[f"{name}_{j + 1}"] = k[:, block * n + j]
+    ch["transmission_error"] = y[:, I_XS]
+    scal = {name: k[:, 6 * n + i] for i, name in enumerate(KERNEL_SCALARS)}
+    ch["motor_voltage"] = scal["motor_voltage"]
+    ch["motor_current"] = y[:, idx_ia(n)]
+    ch["motor_torque"] = scal["motor_torque"]
+    ch["generator_voltage"] = scal["generator_voltage"]
+    ch["generator_current"] = y[:, idx_ig(n)]
+    ch["generator_torque"] = scal["generator_torque"]
+    ch["controller_output"] = scal["controller_output"]
+    il = idx_ledger(n)
+    for i, name in enumerate(LEDGER):
+        ch[f"energy_{name}"] = y[:, il + i]
+    ch["energy_stored"] = scal["stored_energy"] - scal["stored_energy"][0]
+    ch = {name: np.ascontiguousarray(v, dtype=float) for name, v in ch.items()}
+    return SimulationResult(
+        time=t,
+        channels=ch,
+        config=config,
+        version=__version__,
+        solver=stats,
+        energy=EnergyLedger.from_channels(ch),
+        seed=None,
+    )
