@@ -128,8 +128,14 @@ def _progress_callback(enabled: bool):
         if not enabled:
             return
         if "bar" not in state and wall > 2.0 and fraction < 1.0:
-            bar = Progress(TextColumn("simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
-                           TimeRemainingColumn(), console=err, transient=True)
+            bar = Progress(
+                TextColumn("simulating"),
+                BarColumn(),
+                TextColumn("{task.percentage:>3.0f}%"),
+                TimeRemainingColumn(),
+                console=err,
+                transient=True,
+            )
             bar.start()
             state["bar"], state["task"] = bar, bar.add_task("sim", total=1.0)
         if "bar" in state:
@@ -179,13 +185,26 @@ def simulate(
 
 def _print_summary(cfg, res, summary, out_path) -> None:
     lo, hi = summary["window_s"]
-    t = Table(title=f"{cfg.name or 'simulation'}: {lo:.4g}–{hi:.4g} s"
-              + (" — paper_literal (not physically consistent)" if cfg.model.paper_literal else ""))
+    t = Table(
+        title=f"{cfg.name or 'simulation'}: {lo:.4g}–{hi:.4g} s"
+        + (" — paper_literal (not physically consistent)" if cfg.model.paper_literal else "")
+    )
     for col in ("channel", "mean", "rms", "peak-to-peak"):
         t.add_column(col, justify="left" if col == "channel" else "right")
-    keys = ["motor_voltage", "motor_current", "motor_torque", "sun_speed", "carrier_speed",
-            "planet_speed_1", "generator_voltage", "generator_current", "generator_torque",
-            "sun_mesh_force_1", "ring_mesh_force_1", "transmission_error"]
+    keys = [
+        "motor_voltage",
+        "motor_current",
+        "motor_torque",
+        "sun_speed",
+        "carrier_speed",
+        "planet_speed_1",
+        "generator_voltage",
+        "generator_current",
+        "generator_torque",
+        "sun_mesh_force_1",
+        "ring_mesh_force_1",
+        "transmission_error",
+    ]
     for k in keys:
         s = summary["channels"][k]
         t.add_row(k, _fmt(s["mean"]), _fmt(s["rms"]), _fmt(s["peak_to_peak"]))
@@ -196,8 +215,10 @@ def _print_summary(cfg, res, summary, out_path) -> None:
         f"residual {e.residual:.3g} J ({e.relative_residual:.2e} of input)"
     )
     s = res.solver
-    out.print(f"solver: {s['backend']} {s['method']} rtol={s['rtol']:g}, {s['steps']} steps, "
-              f"{s['wall_time_s']:.2f} s wall")
+    out.print(
+        f"solver: {s['backend']} {s['method']} rtol={s['rtol']:g}, {s['steps']} steps, "
+        f"{s['wall_time_s']:.2f} s wall"
+    )
     if out_path is not None:
         out.print(f"wrote {out_path}")
 
@@ -239,16 +260,20 @@ def demo(fs: Annotated[float, typer.Option(help="sample rate, Hz")] = 10_000.0) 
         warnings.simplefilter("ignore")
         rows, results = run_paper_cases(fs)
     lit_w, con_w = WINDOWS["paper-literal"][1], WINDOWS["paper"][1]
-    t = Table(title="Founding paper, Table 2: case 1 no error | case 2 e1 = 0.0018 m on planet 1 "
-              f"(means over t ≥ {lit_w:g} s literal, t ≥ {con_w:g} s consistent)")
+    t = Table(
+        title="Founding paper, Table 2: case 1 no error | case 2 e1 = 0.0018 m on planet 1 "
+        f"(means over t ≥ {lit_w:g} s literal, t ≥ {con_w:g} s consistent)"
+    )
     t.add_column("quantity")
     t.add_column("unit")
     for head in ("paper 1", "paper 2", "literal 1", "literal 2", "consistent 1", "consistent 2"):
         t.add_column(head, justify="right")
     for r in rows:
         t.add_row(r.name, r.unit, *(_fmt(v) for v in (*r.paper, *r.literal, *r.consistent)))
-    resid = [results[k].energy.relative_residual for k in
-             (("paper-literal", 1), ("paper-literal", 2), ("paper", 1), ("paper", 2))]
+    resid = [
+        results[k].energy.relative_residual
+        for k in (("paper-literal", 1), ("paper-literal", 2), ("paper", 1), ("paper", 2))
+    ]
     t.add_row("energy residual / input", "—", "", "", *(f"{x:.2e}" for x in resid))
     out.print(t)
     out.print(

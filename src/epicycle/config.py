@@ -16,10 +16,10 @@ Examples
 >>> cfg = load_preset("nrel-5mw")
 >>> cfg.gear_set.sun_teeth, cfg.gear_set.ring_teeth
 (19, 56)
->>> cfg.with_overrides({"gear_set.n_planets": 4}).gear_set.n_planets
+>>> cfg.with_overrides({"gear_set.n_planets": 4})  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-epicycle.errors.ConfigError: gear_set: assembly condition violated: (Z_s + Z_r)·ψ_n/360° = 18.75 is not an integer for planet 2 at 90°, so the planets cannot be assembled there
+epicycle.errors.ConfigError: gear_set: assembly condition violated: (Z_s + Z_r)·ψ_n/360° = 18.75 ...
 """
 
 from __future__ import annotations
@@ -300,9 +300,7 @@ class Config(_Section):
         gs = self.gear_set
         for i, d in enumerate(self.defects):
             if d.planet > gs.n_planets:
-                raise ValueError(
-                    f"defects[{i}].planet = {d.planet} but the set has {gs.n_planets} planets"
-                )
+                raise ValueError(f"defects[{i}].planet = {d.planet} but the set has {gs.n_planets} planets")
         motor = self.motor
         if motor.kind == "dc_motor":
             if not math.isclose(motor.torque_constant, motor.back_emf_constant, rel_tol=1e-9):

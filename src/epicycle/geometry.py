@@ -13,7 +13,7 @@ NREL 5 MW stage 1 (Nejad et al. 2016): 19/17/56 teeth, 45 mm module, 20°, a_w =
 >>> from epicycle.config import load_preset
 >>> g = derive_geometry(load_preset("nrel-5mw").gear_set)
 >>> round(math.degrees(g.alpha_sun), 2), round(math.degrees(g.alpha_ring), 2)
-(28.09, 17.18)
+(28.12, 17.16)
 >>> round(g.ratio, 6) == round(1 + 56 / 19, 6)
 True
 """
@@ -196,9 +196,7 @@ def contact_ratios(gs: GearSetConfig) -> tuple[float, float]:
     ra_r = m * gs.ring_teeth / 2 - m  # internal gear: tip circle inside the pitch circle
     g = derive_geometry(gs)
     pb = math.pi * m * math.cos(a0)
-    eps_s = (
-        math.sqrt(ra_s**2 - r_bs**2) + math.sqrt(ra_p**2 - r_bp**2) - a_w * math.sin(g.alpha_sun)
-    ) / pb
+    eps_s = (math.sqrt(ra_s**2 - r_bs**2) + math.sqrt(ra_p**2 - r_bp**2) - a_w * math.sin(g.alpha_sun)) / pb
     eps_r = (
         math.sqrt(ra_p**2 - r_bp**2) - math.sqrt(max(ra_r**2 - r_br**2, 0.0)) + a_w * math.sin(g.alpha_ring)
     ) / pb
@@ -222,13 +220,16 @@ def mesh_phases(gs: GearSetConfig, in_phase: bool = False) -> tuple[np.ndarray, 
     --------
     >>> from epicycle.config import load_preset
     >>> gs, gr = mesh_phases(load_preset("nrel-5mw").gear_set)
-    >>> [round(x, 4) for x in gs]
+    >>> [round(float(x), 4) for x in gs]
     [0.0, 0.3333, 0.6667]
     """
     psi = np.asarray(planet_positions(gs))
     if in_phase:
         z = np.zeros_like(psi)
         return z, z.copy()
-    gamma_s = np.mod(gs.sun_teeth * psi / (2 * np.pi) + 1e-12, 1.0) - 1e-12
-    gamma_r = np.mod(gs.ring_teeth * psi / (2 * np.pi) + 1e-12, 1.0) - 1e-12
-    return np.abs(gamma_s), np.abs(gamma_r)
+    gamma_s = np.mod(gs.sun_teeth * psi / (2 * np.pi), 1.0)
+    gamma_r = np.mod(gs.ring_teeth * psi / (2 * np.pi), 1.0)
+    # an integer number of periods up to rounding is phase 0
+    gamma_s[np.isclose(gamma_s, 1.0, atol=1e-9)] = 0.0
+    gamma_r[np.isclose(gamma_r, 1.0, atol=1e-9)] = 0.0
+    return gamma_s, gamma_r

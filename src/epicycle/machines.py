@@ -42,8 +42,8 @@ class OperatingPoint:
     sun_speed: float
     input_torque: float  # net torque into the input member (after friction), N·m
     output_torque: float  # torque the output member delivers to generator, load and friction, N·m
-    sun_torque: float  # torque the sun exchanges with the meshes, N·m
-    mesh_force: float  # static force on every mesh, N (T_sun/(N·r_bs))
+    sun_torque: float  # torque the sun applies to the meshes, N·m (negative when it is driven)
+    mesh_force: float  # static force on every mesh, N (T_sun/(N·r_bs); its sign is the loaded flank)
     motor_voltage: float
     motor_current: float
     generator_current: float
@@ -67,7 +67,8 @@ def operating_point(config, model) -> OperatingPoint:
     g = ratio if model.drive_carrier else 1.0 / ratio
     r_tot = gen.armature_resistance + gen.load_resistance
     c_gen = gen.back_emf_constant**2 / r_tot if (gen.enabled and gen.reaction_torque) else 0.0
-    b_in, b_out, t_load = motor.friction, gen.friction, config.load.torque
+    b_in, t_load = motor.friction, config.load.torque
+    b_out = gen.friction if gen.enabled else 0.0
 
     if motor.kind == "dc_motor" and ctrl.enabled:
         w_in = ctrl.set_point
@@ -90,7 +91,7 @@ def operating_point(config, model) -> OperatingPoint:
     t_in_net = t_out * g  # power balance, loss-free gear
     t_drive = t_in_net + b_in * w_in
     w_c, w_s = (w_in, w_out) if model.drive_carrier else (w_out, w_in)
-    t_sun = t_out if model.drive_carrier else t_in_net
+    t_sun = -t_out if model.drive_carrier else t_in_net
     i_g = gen.back_emf_constant * w_out / r_tot if gen.enabled else 0.0
     if motor.kind == "dc_motor":
         i_a = t_drive / motor.torque_constant

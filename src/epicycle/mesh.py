@@ -17,7 +17,7 @@ Examples
 >>> import numpy as np
 >>> p = np.linspace(0, 1, 20001)[:-1]
 >>> k = np.array([stiffness(x, 0.0, 1e8, RECTANGULAR, 0.5, 0.0, 0.6, 0.02)[0] for x in p])
->>> round(k.mean() / 1e8, 6)
+>>> round(float(k.mean()) / 1e8, 6)
 1.0
 """
 

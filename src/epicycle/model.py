@@ -34,20 +34,70 @@ from .mesh import STIFFNESS_MODELS, TWO_PI, contact, stiffness
 
 # ------------------------------------------------------------------------ parameter vector layout
 (
-    P_NSTATE, P_NPAR, P_N, P_RING_FREE,
-    P_RC, P_RBS, P_RBP, P_RBR, P_CS, P_CR,
-    P_MC, P_MS, P_MP, P_MR,
-    P_KS, P_KR, P_DS, P_DR,
-    P_KMODEL, P_KVAR, P_KPHASE, P_DUTY_S, P_DUTY_R, P_WIDTH,
-    P_ZS, P_ZR, P_TIME_PHASE, P_OMEGA_MESH, P_GAMMA_RS,
-    P_SEPARATION, P_BACKLASH, P_FLANK,
+    P_NSTATE,
+    P_NPAR,
+    P_N,
+    P_RING_FREE,
+    P_RC,
+    P_RBS,
+    P_RBP,
+    P_RBR,
+    P_CS,
+    P_CR,
+    P_MC,
+    P_MS,
+    P_MP,
+    P_MR,
+    P_KS,
+    P_KR,
+    P_DS,
+    P_DR,
+    P_KMODEL,
+    P_KVAR,
+    P_KPHASE,
+    P_DUTY_S,
+    P_DUTY_R,
+    P_WIDTH,
+    P_ZS,
+    P_ZR,
+    P_TIME_PHASE,
+    P_OMEGA_MESH,
+    P_GAMMA_RS,
+    P_SEPARATION,
+    P_BACKLASH,
+    P_FLANK,
     P_DRIVE_CARRIER,
-    P_MOTOR_KIND, P_RA, P_LA, P_KT, P_KB, P_FRIC_IN, P_V_CONST, P_T_CONST,
-    P_GEN_ON, P_KG, P_RG, P_RL, P_LG, P_GEN_REACT, P_FRIC_OUT,
+    P_MOTOR_KIND,
+    P_RA,
+    P_LA,
+    P_KT,
+    P_KB,
+    P_FRIC_IN,
+    P_V_CONST,
+    P_T_CONST,
+    P_GEN_ON,
+    P_KG,
+    P_RG,
+    P_RL,
+    P_LG,
+    P_GEN_REACT,
+    P_FRIC_OUT,
     P_T_LOAD,
-    P_CTRL_ON, P_WREF, P_KP, P_KI, P_VMIN, P_VMAX, P_KAW,
-    P_RING_K, P_RING_C,
-    P_NDEF, P_OFF_GS, P_OFF_GR, P_OFF_DEF, P_OFF_SERIES, P_NSERIES,
+    P_CTRL_ON,
+    P_WREF,
+    P_KP,
+    P_KI,
+    P_VMIN,
+    P_VMAX,
+    P_KAW,
+    P_RING_K,
+    P_RING_C,
+    P_NDEF,
+    P_OFF_GS,
+    P_OFF_GR,
+    P_OFF_DEF,
+    P_OFF_SERIES,
+    P_NSERIES,
     P_HEADER,
 ) = range(65)
 
@@ -57,16 +107,16 @@ MOTOR_DC, MOTOR_TORQUE, MOTOR_SERIES = 0, 1, 2
 # ------------------------------------------------------------------------ state layout
 I_THC, I_WC, I_XS, I_VS, I_XP = 0, 1, 2, 3, 4
 LEDGER = (
-    "input_work",          # motor electrical input V·i_a, or prescribed input torque × speed
-    "armature_loss",       # R_a·i_a² (motor)
+    "input_work",  # motor electrical input V·i_a, or prescribed input torque × speed
+    "armature_loss",  # R_a·i_a² (motor)
     "generator_armature_loss",  # R_g·i_g²
-    "load_resistor_energy",     # R_L·i_g², the useful output
-    "load_torque_work",    # external load torque × output speed
-    "friction_loss",       # viscous friction on input and output shafts
-    "mesh_damping_loss",   # Σ c·δ̇²
+    "load_resistor_energy",  # R_L·i_g², the useful output
+    "load_torque_work",  # external load torque × output speed
+    "friction_loss",  # viscous friction on input and output shafts
+    "mesh_damping_loss",  # Σ c·δ̇²
     "transmission_error_work",  # Σ −f·ė, work done by the prescribed errors
     "stiffness_variation_work",  # Σ ½·k̇·δ², parametric work of the varying stiffness
-    "ring_support_loss",   # ring support damping
+    "ring_support_loss",  # ring support damping
 )
 N_LEDGER = len(LEDGER)
 
@@ -152,7 +202,7 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
     """Right-hand side dy = f(t, y); when ``out`` is non-empty also the output channels."""
     n = int(p[P_N])
     record = out.shape[0] > 0
-    rc, rbs, rbp, rbr = p[P_RC], p[P_RBS], p[P_RBP], p[P_RBR]
+    rc, rbs, _rbp, rbr = p[P_RC], p[P_RBS], p[P_RBP], p[P_RBR]
     cs, cr = p[P_CS], p[P_CR]
     mc, ms, mp, mr = p[P_MC], p[P_MS], p[P_MP], p[P_MR]
     csr = cs + cr
@@ -259,8 +309,8 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
         t_motor = p[P_KT] * ia
         pw_in = volts * ia
     else:
-        t_motor = p[P_T_CONST] if kind == MOTOR_TORQUE else _interp(
-            t, p, int(p[P_OFF_SERIES]), int(p[P_NSERIES])
+        t_motor = (
+            p[P_T_CONST] if kind == MOTOR_TORQUE else _interp(t, p, int(p[P_OFF_SERIES]), int(p[P_NSERIES]))
         )
         dy[6 + 2 * n] = 0.0
         dy[7 + 2 * n] = 0.0
@@ -401,7 +451,11 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     from .geometry import contact_ratios, derive_geometry, mesh_phases
 
     gs, mesh, motor, gen, ctrl = (
-        config.gear_set, config.mesh, config.motor, config.generator, config.controller,
+        config.gear_set,
+        config.mesh,
+        config.motor,
+        config.generator,
+        config.controller,
     )
     literal = config.model.paper_literal
     g = derive_geometry(gs, literal=literal)
@@ -425,15 +479,21 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     # damping from ζ: c = 2ζ·sqrt(k·m_e), m_e the mesh's equivalent mass
     me_s = 1.0 / (1.0 / ms + 1.0 / mp)
     me_r = 1.0 / (1.0 / mr + 1.0 / mp) if ring_free else mp
-    c_s = mesh.sun_damping if mesh.sun_damping is not None else (
-        2 * mesh.damping_ratio * math.sqrt(mesh.sun_stiffness * me_s)
+    c_s = (
+        mesh.sun_damping
+        if mesh.sun_damping is not None
+        else (2 * mesh.damping_ratio * math.sqrt(mesh.sun_stiffness * me_s))
     )
-    c_r = mesh.ring_damping if mesh.ring_damping is not None else (
-        2 * mesh.damping_ratio * math.sqrt(mesh.ring_stiffness * me_r)
+    c_r = (
+        mesh.ring_damping
+        if mesh.ring_damping is not None
+        else (2 * mesh.damping_ratio * math.sqrt(mesh.ring_stiffness * me_r))
     )
-    eps_default = contact_ratios(gs) if (
-        mesh.sun_contact_ratio is None or mesh.ring_contact_ratio is None
-    ) else (0.0, 0.0)
+    eps_default = (
+        contact_ratios(gs)
+        if (mesh.sun_contact_ratio is None or mesh.ring_contact_ratio is None)
+        else (0.0, 0.0)
+    )
     eps_s = mesh.sun_contact_ratio or eps_default[0]
     eps_r = mesh.ring_contact_ratio or eps_default[1]
 
@@ -493,10 +553,13 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     p[P_V_CONST], p[P_T_CONST] = motor.voltage, motor.torque
     p[P_GEN_ON] = float(gen.enabled)
     p[P_KG], p[P_RG], p[P_RL], p[P_LG] = (
-        gen.back_emf_constant, gen.armature_resistance, gen.load_resistance, gen.inductance,
+        gen.back_emf_constant,
+        gen.armature_resistance,
+        gen.load_resistance,
+        gen.inductance,
     )
     p[P_GEN_REACT] = float(gen.reaction_torque and gen.enabled)
-    p[P_FRIC_OUT] = gen.friction
+    p[P_FRIC_OUT] = gen.friction if gen.enabled else 0.0
     p[P_T_LOAD] = config.load.torque
     p[P_CTRL_ON] = float(ctrl.enabled)
     p[P_WREF], p[P_KP], p[P_KI] = ctrl.set_point, ctrl.kp, ctrl.ki
@@ -510,6 +573,60 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     p[off_gs:off_gr] = gam_s
     p[off_gr:off_def] = gam_r
     p[off_def:off_series] = defects
-    p[off_series:off_series + len(series_t)] = series_t
-    p[off_series + len(series_t):] = series_v
+    p[off_series : off_series + len(series_t)] = series_t
+    p[off_series + len(series_t) :] = series_v
     return Model(p, n, g, literal, ring_free, drive_carrier, f_mesh, (mc, ms, mp, mr))
+
+
+def linear_matrices(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mass, mean-stiffness and damping matrices of the mechanical model in translational coordinates.
+
+    Coordinates ``q = [u_c, u_s, u_1 … u_N]`` (plus ``u_r`` for a torsionally supported ring),
+    the same parameters as the time-domain kernel (:func:`build_model`), mean mesh stiffness, no
+    machines' electrical dynamics (their inertias are included).
+
+    Returns
+    -------
+    M, K, C : ndarray
+        ``M·q̈ + C·q̇ + K·q = F``.
+
+    Examples
+    --------
+    The rigid-body mode of a fixed-ring set is the kinematic ratio:
+
+    >>> from epicycle.config import load_preset
+    >>> cfg = load_preset("nrel-5mw")
+    >>> M, K, C = linear_matrices(cfg)
+    >>> w, v = np.linalg.eigh(K)
+    >>> null = v[:, 0] / v[0, 0]
+    >>> g = build_model(cfg).geometry
+    >>> round(float((null[1] / g.r_bs) / (null[0] / g.r_c)), 10) == round(1 + 56 / 19, 10)
+    True
+    """
+    m = build_model(config)
+    p = m.params
+    n = m.n_planets
+    size = n + 2 + (1 if m.ring_free else 0)
+    mass = np.zeros(size)
+    mass[0], mass[1], mass[2 : 2 + n] = p[P_MC], p[P_MS], p[P_MP]
+    if m.ring_free:
+        mass[-1] = p[P_MR]
+    cs, cr = p[P_CS], p[P_CR]
+
+    def assemble(ks: float, kr: float, ring_support: float) -> np.ndarray:
+        a = np.zeros((size, size))
+        for j in range(n):
+            b_s = np.zeros(size)  # δ_sn = u_s + u_n − c_s·u_c
+            b_s[0], b_s[1], b_s[2 + j] = -cs, 1.0, 1.0
+            b_r = np.zeros(size)  # δ_rn = u_r − u_n − c_r·u_c
+            b_r[0], b_r[2 + j] = -cr, -1.0
+            if m.ring_free:
+                b_r[-1] = 1.0
+            a += ks * np.outer(b_s, b_s) + kr * np.outer(b_r, b_r)
+        if m.ring_free:
+            a[-1, -1] += ring_support / p[P_RBR] ** 2
+        return a
+
+    K = assemble(p[P_KS], p[P_KR], p[P_RING_K])
+    C = assemble(p[P_DS], p[P_DR], p[P_RING_C])
+    return np.diag(mass), K, C

@@ -7,25 +7,6 @@ from pathlib import Path
 import numpy as np
 
 
-def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided amplitude spectrum with a Hann window, mean removed.
-
-    Scaling: a sinusoid ``A·cos(2πf₀t)`` on a bin shows amplitude ``A`` (scipy's ``"spectrum"``
-    scaling gives the power ``A²/2`` per line; this returns its square root times √2).
-
-    Examples
-    --------
-    >>> t = np.arange(4000) / 1000.0
-    >>> f, a = amplitude_spectrum(3.0 * np.cos(2 * np.pi * 50 * t), 1000.0)
-    >>> round(float(f[np.argmax(a)]), 1), round(float(a.max()), 3)
-    (50.0, 3.0)
-    """
-    from scipy.signal import periodogram
-
-    f, pxx = periodogram(x, fs=fs, window="hann", detrend="constant", scaling="spectrum")
-    return f, np.sqrt(2.0 * pxx)
-
-
 def plot_channels(
     result,
     channels: list[str],
@@ -57,14 +38,16 @@ def plot_channels(
     import matplotlib.pyplot as plt
 
     from .errors import DataError
+    from .signal import amplitude_spectrum
 
     if kind not in ("time", "spectrum"):
         raise DataError(f"plot kind must be 'time' or 'spectrum' (got {kind!r})")
     mask = result.window(start, stop)
     if mask.sum() < 2:
         raise DataError(f"the window [{start}, {stop}) s holds fewer than 2 samples")
-    fig, axes = plt.subplots(len(channels), 1, figsize=(9, 2.2 * len(channels) + 0.6), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(channels), 1, figsize=(9, 2.2 * len(channels) + 0.6), sharex=True, squeeze=False
+    )
     t = result.time[mask]
     for ax, name in zip(axes[:, 0], channels, strict=True):
         x = result[name][mask]

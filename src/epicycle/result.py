@@ -81,8 +81,7 @@ class EnergyLedger:
 
     def as_dict(self) -> dict[str, float]:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
-        d.update(net_inflow=self.net_inflow, residual=self.residual,
-                 relative_residual=self.relative_residual)
+        d.update(net_inflow=self.net_inflow, residual=self.residual, relative_residual=self.relative_residual)
         return d
 
 
@@ -106,6 +105,8 @@ class SimulationResult:
         Energy balance over the run.
     seed : int or None
         Random seed (None: the run used no randomness).
+    final_state : ndarray
+        The model state at the last sample (pass as ``initial_state`` to continue the run).
     """
 
     time: np.ndarray
@@ -115,6 +116,7 @@ class SimulationResult:
     solver: dict
     energy: EnergyLedger
     seed: int | None = None
+    final_state: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------------ access
@@ -182,8 +184,9 @@ class SimulationResult:
         """
         from .plotting import plot_channels
 
-        return plot_channels(self, channels or ["sun_speed", "motor_current", "generator_current"],
-                             kind=kind, **kwargs)
+        return plot_channels(
+            self, channels or ["sun_speed", "motor_current", "generator_current"], kind=kind, **kwargs
+        )
 
     # ------------------------------------------------------------------ I/O
     def _metadata(self) -> dict:
@@ -194,6 +197,7 @@ class SimulationResult:
             "solver": self.solver,
             "energy": {k: getattr(self.energy, k) for k in self.energy.__dataclass_fields__},
             "seed": self.seed,
+            "final_state": None if self.final_state is None else self.final_state.tolist(),
             "meta": self.meta,
         }
 
@@ -212,6 +216,7 @@ class SimulationResult:
             table = table.replace_schema_metadata({b"epicycle": meta.encode()})
             return atomic_write(path, lambda tmp: pq.write_table(table, tmp))
         if suffix == ".csv":
+
             def write_csv(tmp: Path) -> None:
                 with open(tmp, "w", encoding="utf-8", newline="") as fh:
                     fh.write("# epicycle " + meta + "\n")
@@ -246,7 +251,7 @@ class SimulationResult:
                     first = fh.readline()
                     if not first.startswith("# epicycle "):
                         raise DataError(f"{path}: not an epicycle result (no metadata line)")
-                    meta = json.loads(first[len("# epicycle "):])
+                    meta = json.loads(first[len("# epicycle ") :])
                     frame = pd.read_csv(fh, float_precision="round_trip")
                 cols = {name: frame[name].to_numpy(dtype=float) for name in frame.columns}
             else:
@@ -267,5 +272,6 @@ class SimulationResult:
             solver=meta["solver"],
             energy=EnergyLedger(**meta["energy"]),
             seed=meta["seed"],
+            final_state=None if meta.get("final_state") is None else np.asarray(meta["final_state"]),
             meta=meta.get("meta", {}),
         )

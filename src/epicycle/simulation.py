@@ -53,7 +53,7 @@ def _initial_state(config: Config, model, op) -> np.ndarray:
     y0[I_WC] = op.carrier_speed
     y0[I_XS] = d_s - x_n
     y0[I_VS] = 0.0
-    y0[I_XP:I_XP + n] = x_n
+    y0[I_XP : I_XP + n] = x_n
     y0[idx_ring(n)] = x_r
     y0[idx_ia(n)] = op.motor_current
     y0[idx_ctrl(n)] = op.motor_voltage
@@ -84,11 +84,11 @@ def _atols(model, scales: _Scales, atol: float) -> np.ndarray:
     s = np.ones(model.n_state)
     s[I_THC], s[I_WC] = 1.0, 1.0
     s[I_XS], s[I_VS] = scales.deflection, scales.velocity
-    s[I_XP:I_XP + n] = scales.deflection
-    s[I_XP + n:I_XP + 2 * n] = scales.velocity
+    s[I_XP : I_XP + n] = scales.deflection
+    s[I_XP + n : I_XP + 2 * n] = scales.velocity
     s[idx_ring(n)], s[idx_ring(n) + 1] = scales.deflection, scales.velocity
     s[idx_ia(n)], s[idx_ctrl(n)], s[idx_ig(n)] = scales.current_a, scales.voltage, scales.current_g
-    s[idx_ledger(n):] = scales.energy
+    s[idx_ledger(n) :] = scales.energy
     return atol * s
 
 
@@ -117,10 +117,31 @@ class _Solver:
         ns = self._ns
         rt = np.array([rtol])
         ptr = ns.c_numba_cysolve_ivp(
-            address, t0, t1, y0.ctypes.data, y0.size, method, t_eval.size, 0,
-            params.ctypes.data, params.size * 8, max_steps, 4000, False,
-            t_eval.ctypes.data, t_eval.size, None, None, 0,
-            rt.ctypes.data, 1, atols.ctypes.data, atols.size, max_step, 0.0, False,
+            address,
+            t0,
+            t1,
+            y0.ctypes.data,
+            y0.size,
+            method,
+            t_eval.size,
+            0,
+            params.ctypes.data,
+            params.size * 8,
+            max_steps,
+            4000,
+            False,
+            t_eval.ctypes.data,
+            t_eval.size,
+            None,
+            None,
+            0,
+            rt.ctypes.data,
+            1,
+            atols.ctypes.data,
+            atols.size,
+            max_step,
+            0.0,
+            False,
         )
         if not ptr:
             raise SolverError("the ODE solver could not be created")
@@ -149,6 +170,7 @@ def simulate(
     fs: float,
     *,
     progress: Callable[[float, float], None] | None = None,
+    initial_state: np.ndarray | None = None,
 ) -> SimulationResult:
     """Simulate the configured gear set for ``duration`` seconds, sampled at ``fs``.
 
@@ -162,6 +184,9 @@ def simulate(
         Output sample rate, Hz.
     progress : callable, optional
         Called as ``progress(fraction_done, wall_seconds)`` after every integration segment.
+    initial_state : ndarray, optional
+        Full state vector to start from instead of ``solver.initial_state`` (for example
+        ``previous.final_state`` to continue a run); layout in :mod:`epicycle.model`.
 
     Returns
     -------
@@ -184,7 +209,7 @@ def simulate(
         raise ConfigError(f"duration must be a positive number of seconds (got {duration})")
     if not (math.isfinite(fs) and fs > 0):
         raise ConfigError(f"fs must be a positive sample rate in Hz (got {fs})")
-    n_samples = int(round(duration * fs))
+    n_samples = round(duration * fs)
     if n_samples < 2:
         raise ConfigError(f"duration·fs = {duration * fs:.3g}: at least 2 samples are needed")
     if n_samples > 200_000_000:
@@ -208,7 +233,16 @@ def simulate(
         if config.solver.initial_state == "operating_point":
             raise
         op = None
-    y = _initial_state(config, model, op) if op is not None else np.zeros(model.n_state)
+    if initial_state is not None:
+        y = np.array(initial_state, dtype=float)
+        if y.shape != (model.n_state,) or not np.all(np.isfinite(y)):
+            raise ConfigError(
+                f"initial_state must be {model.n_state} finite numbers (got shape {y.shape})"
+            )
+    elif op is not None:
+        y = _initial_state(config, model, op)
+    else:
+        y = np.zeros(model.n_state)
     scales = _tolerance_scales(config, model, op)
     atols = _atols(model, scales, config.solver.atol)
     solver = config.solver
@@ -217,7 +251,7 @@ def simulate(
         max_step = 1.0 / (8.0 * model.mesh_frequency_nominal) if model.mesh_frequency_nominal > 0 else np.inf
 
     t_all = np.arange(n_samples) / fs
-    per_chunk = max(1, int(round(solver.chunk * fs)))
+    per_chunk = max(1, round(solver.chunk * fs))
     y_out = np.empty((n_samples, model.n_state))
     y_out[0] = y
     backend = _Solver()
@@ -227,10 +261,19 @@ def simulate(
     params = model.params
     while i0 < n_samples - 1:
         i1 = min(i0 + per_chunk, n_samples - 1)
-        t_eval = np.ascontiguousarray(t_all[i0:i1 + 1])
+        t_eval = np.ascontiguousarray(t_all[i0 : i1 + 1])
         t, ys, st, ok, message = backend.solve(
-            address, t_eval[0], t_eval[-1], np.ascontiguousarray(y), _METHODS[solver.method],
-            params, t_eval, solver.rtol, atols, max_step, solver.max_steps_per_chunk,
+            address,
+            t_eval[0],
+            t_eval[-1],
+            np.ascontiguousarray(y),
+            _METHODS[solver.method],
+            params,
+            t_eval,
+            solver.rtol,
+            atols,
+            max_step,
+            solver.max_steps_per_chunk,
         )
         steps += st
         chunks += 1
@@ -243,7 +286,7 @@ def simulate(
         if not np.all(np.isfinite(ys)):
             bad = int(np.argmax(~np.all(np.isfinite(ys), axis=1)))
             raise SolverError(f"the solution diverged (non-finite state) at t = {t[bad]:.6g} s")
-        y_out[i0 + 1:i1 + 1] = ys[1:, : model.n_state]
+        y_out[i0 + 1 : i1 + 1] = ys[1:, : model.n_state]
         y = ys[-1, : model.n_state].copy()
         i0 = i1
         if progress is not None:
@@ -301,8 +344,14 @@ def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) 
         ch["ring_angle"] = y[:, idx_ring(n)] / g.r_br
         ch["ring_speed"] = y[:, idx_ring(n) + 1] / g.r_br
     for block, name in enumerate(
-        ("sun_mesh_deflection", "ring_mesh_deflection", "sun_mesh_force", "ring_mesh_force",
-         "sun_mesh_stiffness", "ring_mesh_stiffness")
+        (
+            "sun_mesh_deflection",
+            "ring_mesh_deflection",
+            "sun_mesh_force",
+            "ring_mesh_force",
+            "sun_mesh_stiffness",
+            "ring_mesh_stiffness",
+        )
     ):
         for j in range(n):
             ch[f"{name}_{j + 1}"] = k[:, block * n + j]
@@ -328,4 +377,5 @@ def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) 
         solver=stats,
         energy=EnergyLedger.from_channels(ch),
         seed=None,
+        final_state=y[-1].copy(),
     )

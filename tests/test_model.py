@@ -1,0 +1,123 @@
+"""The equations of motion: null vector, kernel against the assembled matrices, rigid rotation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import make_config
+
+from epicycle import load_preset, simulate
+from epicycle.model import (
+    I_THC,
+    I_VS,
+    I_WC,
+    I_XP,
+    I_XS,
+    build_model,
+    linear_matrices,
+    rhs,
+    state_size,
+)
+
+FREE = {"kind": "torque", "torque": 0.0, "friction": 0.0}
+NO_GEN = {"enabled": False}
+
+
+@pytest.mark.parametrize("preset", ["nrel-5mw", "dtu-5mw"])
+def test_null_vector_gives_tooth_ratio(preset):
+    cfg = load_preset(preset)
+    M, K, _ = linear_matrices(cfg)
+    w, v = np.linalg.eigh(K)
+    assert abs(w[0]) < 1e-9 * w[-1] and w[1] > 1e-6 * w[-1]  # exactly one rigid-body mode
+    null = v[:, 0] / v[0, 0]
+    g = build_model(cfg).geometry
+    theta = null / np.array([g.r_c, g.r_bs] + [g.r_bp] * cfg.gear_set.n_planets)
+    gs = cfg.gear_set
+    assert theta[1] / theta[0] == pytest.approx(1 + gs.ring_teeth / gs.sun_teeth, rel=1e-12)
+    # planets turn backwards: θ_p/θ_c = 1 − Z_r/Z_p
+    assert theta[2:] / theta[0] == pytest.approx([1 - gs.ring_teeth / gs.planet_teeth] * gs.n_planets,
+                                                 rel=1e-12)
+
+
+def test_null_vector_of_paper_literal_is_the_printed_ratio(paper_literal):
+    # the printed radii give another ratio: a model with inconsistent radii (physics-notes §3)
+    _, K, _ = linear_matrices(paper_literal)
+    w, v = np.linalg.eigh(K)
+    null = v[:, 0] / v[0, 0]
+    ratio = (null[1] / 0.0405) / (null[0] / 0.0925)
+    assert ratio == pytest.approx(2 * 0.0925 * math.cos(math.radians(24.6)) / 0.0405, rel=1e-12)
+    assert abs(ratio - (1 + 87 / 18)) > 1.0
+
+
+def test_torsional_ring_adds_one_coordinate_and_keeps_one_rigid_mode():
+    cfg = make_config(gear_set={"ring_support": "torsional", "ring_inertia": 0.8,
+                                "ring_support_stiffness": 1e6})
+    M, K, _ = linear_matrices(cfg)
+    assert M.shape == (6, 6)
+    w = np.linalg.eigvalsh(K)
+    assert abs(w[0]) < 1e-9 * w[-1] and w[1] > 1e-9 * w[-1]
+
+
+def _state_from_u(model, u, ud):
+    """Relative-coordinate state from translational coordinates q = [u_c, u_s, u_1..u_N]."""
+    n = model.n_planets
+    g = model.geometry
+    cs, cr = math.cos(g.alpha_sun), math.cos(g.alpha_ring)
+    y = np.zeros(state_size(n))
+    y[I_THC], y[I_WC] = u[0] / g.r_c, ud[0] / g.r_c
+    y[I_XS], y[I_VS] = u[1] - (cs + cr) * u[0], ud[1] - (cs + cr) * ud[0]
+    y[I_XP:I_XP + n] = u[2:2 + n] + cr * u[0]
+    y[I_XP + n:I_XP + 2 * n] = ud[2:2 + n] + cr * ud[0]
+    return y
+
+
+@pytest.mark.parametrize("preset", ["nrel-5mw", "dtu-5mw", "test"])
+def test_kernel_matches_assembled_matrices(preset):
+    if preset == "test":
+        cfg = make_config(motor=FREE, generator=NO_GEN, controller={"enabled": False},
+                          gear_set={"n_planets": 4, "sun_teeth": 20, "ring_teeth": 100,
+                                    "planet_teeth": 40})
+    else:
+        cfg = load_preset(preset, {"mesh.stiffness_model": "constant", "motor.torque": 0.0,
+                                   "generator.enabled": False, "motor.inertia": 0.0})
+    model = build_model(cfg)
+    M, K, C = linear_matrices(cfg)
+    rng = np.random.default_rng(1)
+    n = M.shape[0]
+    u = rng.normal(size=n) * 1e-5 + np.array([50.0, 0, *[0.0] * (n - 2)])
+    ud = rng.normal(size=n) * 1e-3 + np.array([2.0, 0, *[0.0] * (n - 2)])
+    y = _state_from_u(model, u, ud)
+    dy = rhs(0.3, y, model.params)
+    g = model.geometry
+    cs, cr = math.cos(g.alpha_sun), math.cos(g.alpha_ring)
+    np_ = model.n_planets
+    udd_c = dy[I_WC] * g.r_c
+    udd = np.empty(n)
+    udd[0] = udd_c
+    udd[1] = dy[I_VS] + (cs + cr) * udd_c
+    udd[2:] = dy[I_XP + np_:I_XP + 2 * np_] - cr * udd_c
+    expected = -np.linalg.solve(M, K @ u + C @ ud)
+    np.testing.assert_allclose(udd, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+
+
+def test_rigid_rotation_has_zero_deflection_and_tooth_ratio():
+    cfg = make_config(motor=FREE, generator=NO_GEN, controller={"enabled": False},
+                      mesh={"damping_ratio": 0.0}, solver={"initial_state": "rest"})
+    model = build_model(cfg)
+    y0 = np.zeros(model.n_state)
+    y0[I_WC] = 3.0
+    res = simulate(cfg, 0.2, 5000, initial_state=y0)
+    g = model.geometry
+    th_c, th_s = res["carrier_angle"], res["sun_angle"]
+    gs = cfg.gear_set
+    assert np.allclose(th_s[1:] / th_c[1:], 1 + gs.ring_teeth / gs.sun_teeth, rtol=1e-12)
+    for j in range(1, gs.n_planets + 1):
+        th_p = res[f"planet_angle_{j}"]
+        # δ from the physical angles with the δ definitions of physics-notes §2
+        d_s = g.r_bs * th_s + g.r_bp * th_p - g.r_c * math.cos(g.alpha_sun) * th_c
+        d_r = -g.r_bp * th_p - g.r_c * math.cos(g.alpha_ring) * th_c
+        assert np.abs(d_s).max() < 1e-12 * g.r_c * th_c.max()
+        assert np.abs(d_r).max() < 1e-12 * g.r_c * th_c.max()
+        assert np.abs(res[f"sun_mesh_deflection_{j}"]).max() < 1e-15
