@@ -28,7 +28,7 @@ NO_GEN = {"enabled": False}
 @pytest.mark.parametrize("preset", ["nrel-5mw", "dtu-5mw"])
 def test_null_vector_gives_tooth_ratio(preset):
     cfg = load_preset(preset)
-    M, K, _ = linear_matrices(cfg)
+    _M, K, _ = linear_matrices(cfg)
     w, v = np.linalg.eigh(K)
     assert abs(w[0]) < 1e-9 * w[-1] and w[1] > 1e-6 * w[-1]  # exactly one rigid-body mode
     null = v[:, 0] / v[0, 0]
@@ -44,7 +44,7 @@ def test_null_vector_gives_tooth_ratio(preset):
 def test_null_vector_of_paper_literal_is_the_printed_ratio(paper_literal):
     # the printed radii give another ratio: a model with inconsistent radii (physics-notes §3)
     _, K, _ = linear_matrices(paper_literal)
-    w, v = np.linalg.eigh(K)
+    _w, v = np.linalg.eigh(K)
     null = v[:, 0] / v[0, 0]
     ratio = (null[1] / 0.0405) / (null[0] / 0.0925)
     assert ratio == pytest.approx(2 * 0.0925 * math.cos(math.radians(24.6)) / 0.0405, rel=1e-12)

@@ -305,7 +305,11 @@ def main(argv: list[str] | None = None) -> int:
 
     warnings.showwarning = _show_warning
     try:
-        app(args=argv, standalone_mode=False, prog_name="epicycle")
+        with warnings.catch_warnings():
+            from .errors import GeometryWarning
+
+            warnings.simplefilter("default", GeometryWarning)  # each distinct warning once per run
+            app(args=argv, standalone_mode=False, prog_name="epicycle")
     except SolverError as e:
         err.print(f"error: {e}")
         return 1

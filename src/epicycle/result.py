@@ -252,7 +252,7 @@ class SimulationResult:
                     if not first.startswith("# epicycle "):
                         raise DataError(f"{path}: not an epicycle result (no metadata line)")
                     meta = json.loads(first[len("# epicycle ") :])
-                    frame = pd.read_csv(fh, float_precision="round_trip")
+                    frame = pd.read_csv(fh)
                 cols = {name: frame[name].to_numpy(dtype=float) for name in frame.columns}
             else:
                 raise DataError(f"{path}: unsupported file type {suffix!r}")

@@ -1,0 +1,104 @@
+"""Configuration: TOML round trip, presets, overrides, validation messages."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from conftest import make_config
+
+from epicycle.config import (
+    PRESETS,
+    Config,
+    config_from_toml,
+    dump_toml,
+    load_config,
+    load_preset,
+    parse_override,
+)
+from epicycle.errors import ConfigError
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_preset_round_trip(name):
+    cfg = load_preset(name)
+    text = dump_toml(cfg)
+    again = config_from_toml(text)
+    assert again == cfg
+    assert dump_toml(again) == text
+
+
+def test_file_round_trip_and_extends(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text('extends = "nrel-5mw"\nname = "mine"\n[mesh]\nbacklash = 1e-5\n', "utf-8")
+    cfg = load_config(path)
+    assert cfg.name == "mine" and cfg.mesh.backlash == 1e-5
+    assert cfg.gear_set == load_preset("nrel-5mw").gear_set
+    full = tmp_path / "full.toml"
+    full.write_text(cfg.to_toml(), "utf-8")
+    assert load_config(full) == cfg
+
+
+def test_config_is_frozen():
+    cfg = load_preset("nrel-5mw")
+    with pytest.raises(Exception, match="frozen"):
+        cfg.gear_set.sun_teeth = 20
+
+
+def test_overrides_are_typed_and_validated():
+    cfg = load_preset("nrel-5mw", {"mesh.backlash": 2e-5, "model.drive": "carrier"})
+    assert cfg.mesh.backlash == 2e-5
+    assert parse_override("gear_set.n_planets=3") == ("gear_set.n_planets", 3)
+    assert parse_override("mesh.tooth_separation=true") == ("mesh.tooth_separation", True)
+    with pytest.raises(ConfigError, match="--set"):
+        parse_override("novalue")
+
+
+@pytest.mark.parametrize(
+    ("override", "field"),
+    [
+        ({"gear_set.sun_inertia": -1.0}, "gear_set.sun_inertia"),
+        ({"gear_set.sun_teeth": 0}, "gear_set.sun_teeth"),
+        ({"mesh.sun_stiffness": math.nan}, "mesh.sun_stiffness"),
+        ({"mesh.ring_stiffness": math.inf}, "mesh.ring_stiffness"),
+        ({"mesh.stiffness_model": "triangular"}, "mesh.stiffness_model"),
+        ({"gear_set.colour": "red"}, "gear_set.colour"),
+        ({"solver.rtol": "tight"}, "solver.rtol"),
+        ({"gear_set.n_planets": 2.5}, "gear_set.n_planets"),
+        ({"defects": [{"kind": "sinusoidal", "planet": 7, "amplitude": 1e-6}]}, "defects[0].planet"),
+    ],
+)
+def test_invalid_values_name_the_field(override, field):
+    with pytest.raises(ConfigError) as info:
+        load_preset("nrel-5mw", override)
+    message = str(info.value)
+    assert field in message
+    assert "\n" not in message
+
+
+def test_missing_file_and_bad_toml(tmp_path):
+    with pytest.raises(ConfigError, match="file not found"):
+        load_config(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gear_set\nsun_teeth = 3", "utf-8")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match="unknown preset"):
+        load_preset("nrel-10mw")
+
+
+def test_cross_field_rules():
+    with pytest.raises(ConfigError, match="torque_constant"):
+        make_config(motor={"torque_constant": 0.7})
+    with pytest.raises(ConfigError, match="controller.enabled needs"):
+        make_config(motor={"kind": "torque", "torque": 10.0})
+    with pytest.raises(ConfigError, match="planet_positions_deg has 2 entries"):
+        make_config(gear_set={"planet_positions_deg": [0.0, 120.0]})
+    with pytest.raises(ConfigError, match="paper_literal"):
+        load_preset("paper", {"model.paper_literal": True})
+    with pytest.raises(ConfigError, match="voltage_min"):
+        make_config(controller={"voltage_min": 10.0, "voltage_max": 5.0})
+
+
+def test_config_object_is_the_public_type():
+    assert isinstance(make_config(), Config)

@@ -1,0 +1,105 @@
+"""Saving and loading results, torque-series input, data errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from epicycle import DataError, SimulationResult, load_preset, simulate
+from epicycle.model import build_model, linear_matrices
+
+
+@pytest.fixture(scope="module")
+def result():
+    return simulate(load_preset("nrel-5mw"), 0.2, 2000)
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+def test_round_trip_is_lossless(result, tmp_path, suffix):
+    path = result.save(tmp_path / f"run{suffix}")
+    back = SimulationResult.load(path)
+    assert np.array_equal(back.time, result.time)
+    assert back.names == result.names
+    for name in result.names:
+        assert np.array_equal(back[name], result[name]), name
+    assert back.config == result.config
+    assert back.energy == result.energy
+    assert back.solver == result.solver
+    assert back.version == result.version
+    assert np.array_equal(back.final_state, result.final_state)
+    assert not list(tmp_path.glob(".*tmp"))  # no temporary left behind
+
+
+def test_required_channels_exist(result):
+    required = [
+        "sun_angle", "sun_speed", "carrier_angle", "carrier_speed", "transmission_error",
+        "motor_voltage", "motor_current", "motor_torque", "generator_voltage", "generator_current",
+        "generator_torque", "controller_output",
+    ]
+    for j in (1, 2, 3):
+        required += [f"planet_angle_{j}", f"planet_speed_{j}", f"sun_mesh_deflection_{j}",
+                     f"ring_mesh_deflection_{j}", f"sun_mesh_force_{j}", f"ring_mesh_force_{j}"]
+    missing = [c for c in required if c not in result.channels]
+    assert not missing
+    assert all(result[c].shape == result.time.shape for c in result.names)
+
+
+def test_summary_has_every_channel(result):
+    s = result.summary(start=0.1)
+    assert set(s["channels"]) == set(result.names)
+    assert {"mean", "rms", "peak_to_peak"} == set(s["channels"]["sun_speed"])
+    assert "steps" in s["solver"] and "energy_residual" in s
+
+
+def test_failed_write_leaves_nothing(result, tmp_path):
+    with pytest.raises(DataError):
+        result.save(tmp_path / "run.xlsx")
+    with pytest.raises(DataError, match="does not exist"):
+        result.save(tmp_path / "missing" / "run.parquet")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_load_rejects_foreign_files(tmp_path):
+    foreign = tmp_path / "x.csv"
+    foreign.write_text("time,a\n0,1\n", "utf-8")
+    with pytest.raises(DataError, match="not an epicycle result"):
+        SimulationResult.load(foreign)
+    with pytest.raises(DataError, match="file not found"):
+        SimulationResult.load(tmp_path / "none.parquet")
+
+
+def test_torque_series_drives_the_carrier(tmp_path):
+    # a step in rotor torque: the carrier holds its speed until the step, then accelerates at
+    # ΔT/J_eff, J_eff the drive train's inertia reduced to the carrier (null vector of K, M)
+    t_rated, t_step = 3945985.0, 4500000.0
+    series = tmp_path / "torque.csv"
+    series.write_text(f"time,torque\n0,{t_rated}\n0.1,{t_rated}\n0.1001,{t_step}\n1,{t_step}\n", "utf-8")
+    cfg = load_preset("nrel-5mw", {"motor.torque": 0.0, "motor.torque_file": str(series),
+                                   "mesh.stiffness_model": "constant"})
+    res = simulate(cfg, 0.3, 2000)
+    w = res["carrier_speed"]
+    assert abs(w[int(0.099 * 2000)] - w[0]) < 1e-9 * w[0]
+    M, K, _ = linear_matrices(cfg)
+    _, v = np.linalg.eigh(K)
+    g = build_model(cfg).geometry
+    mode = v[:, 0] / v[0, 0] * g.r_c  # θ_c = 1
+    j_eff = mode @ M @ mode
+    accel = (w[int(0.3 * 2000) - 1] - w[int(0.15 * 2000)]) / (0.3 - 0.5 / 2000 - 0.15)
+    assert accel == pytest.approx((t_step - t_rated) / j_eff, rel=0.01)  # generator torque rises ~0.5 %
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("time,torq\n0,1\n1,2\n", "missing column 'torque'"),
+        ("time,torque\n0,1\n1,abc\n", "column 'torque', row 2"),
+        ("time,torque\n0,1\n0,2\n", "column 'time', row 2"),
+        ("time,torque\n0,1\n", "at least 2 rows"),
+    ],
+)
+def test_bad_torque_series(tmp_path, content, message):
+    path = tmp_path / "t.csv"
+    path.write_text(content, "utf-8")
+    cfg = load_preset("nrel-5mw", {"motor.torque": 0.0, "motor.torque_file": str(path)})
+    with pytest.raises(DataError, match=message):
+        simulate(cfg, 0.01, 1000)
