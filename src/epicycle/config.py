@@ -269,7 +269,7 @@ class ModelConfig(_Section):
 class SolverConfig(_Section):
     """Time integration (CyRK's compiled explicit Runge–Kutta or implicit solvers)."""
 
-    method: Literal["DOP853", "RK45", "RK23", "LSODA", "Radau", "BDF"] = "DOP853"
+    method: Literal["RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF"] = "RK45"
     rtol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
     atol: Annotated[float, Field(gt=0, lt=1)] = Field(
         default=1e-8, description="relative to each state's characteristic scale"

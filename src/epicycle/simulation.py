@@ -1,7 +1,8 @@
 """Time integration of the model and the :class:`SimulationResult` it returns.
 
-The integrator is CyRK's compiled C++ solver suite (DOP853 by default) driving the numba-compiled
-right-hand side through a C callback: no Python runs inside the time loop. The run is split into
+The integrator is CyRK's compiled C++ solver suite (RK45 by default, chosen by measurement: see
+benchmarks/bench_solver.py and the README) driving the numba-compiled right-hand side through a C
+callback: no Python runs inside the time loop. The run is split into
 segments of ``solver.chunk`` seconds of model time (fixed by the configuration, so the same inputs
 always give the same outputs); between segments the state is checked and progress is reported.
 """

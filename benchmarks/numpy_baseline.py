@@ -1,0 +1,101 @@
+"""A plain-numpy right-hand side of the same model, for the speed baseline in bench_solver.py.
+
+Written independently of the compiled kernel from the equations in the module docstring of
+``epicycle.model`` (same parameter vector and state layout), vectorised over planets with numpy.
+It is also a cross-check: the benchmark compares its solution with epicycle's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from epicycle import model as m
+
+TWO_PI = 2 * np.pi
+
+
+def _stiffness(cyc, rate, kmean, p):
+    model = int(p[m.P_KMODEL])
+    var = p[m.P_KVAR]
+    if model == 1:
+        arg = TWO_PI * cyc + p[m.P_KPHASE]
+        return kmean * (1 + var * np.sin(arg)), kmean * var * np.cos(arg) * TWO_PI * rate
+    if model == 0:
+        return np.full_like(cyc, kmean), np.zeros_like(cyc)
+    raise NotImplementedError("baseline covers the constant and sinusoidal models")
+
+
+def make_rhs(p: np.ndarray):
+    n = int(p[m.P_N])
+    gs = p[int(p[m.P_OFF_GS]):int(p[m.P_OFF_GS]) + n]
+    gr = p[int(p[m.P_OFF_GR]):int(p[m.P_OFF_GR]) + n]
+    ndef = int(p[m.P_NDEF])
+    defects = p[int(p[m.P_OFF_DEF]):int(p[m.P_OFF_DEF]) + m.DEFECT_WIDTH * ndef].reshape(ndef, m.DEFECT_WIDTH)
+    rc, rbs, rbr = p[m.P_RC], p[m.P_RBS], p[m.P_RBR]
+    cs, cr = p[m.P_CS], p[m.P_CR]
+    mc, ms, mp = p[m.P_MC], p[m.P_MS], p[m.P_MP]
+    il = m.idx_ledger(n)
+
+    def errors(cyc, rate, ring):
+        e = np.zeros(n)
+        ed = np.zeros(n)
+        for planet, code, amp, order, ph in defects:
+            if code == 2 or (code == 1) == ring:
+                arg = order * TWO_PI * cyc[int(planet)] + ph
+                e[int(planet)] += amp * np.sin(arg)
+                ed[int(planet)] += amp * np.cos(arg) * order * TWO_PI * rate
+        return e, ed
+
+    def rhs(t, y):
+        dy = np.zeros_like(y)
+        th_c, w_c, x_s, v_s = y[0], y[1], y[2], y[3]
+        x_n, v_n = y[4:4 + n], y[4 + n:4 + 2 * n]
+        ud_c = rc * w_c
+        ud_s = v_s + (cs + cr) * ud_c
+        w_s = ud_s / rbs
+        th_s = (x_s + (cs + cr) * rc * th_c) / rbs
+        if p[m.P_TIME_PHASE] > 0.5:
+            c_s = p[m.P_OMEGA_MESH] * t / TWO_PI
+            r_s = p[m.P_OMEGA_MESH] / TWO_PI
+            c_r, r_r = c_s, r_s
+        else:
+            c_s, r_s = p[m.P_ZS] * (th_s - th_c) / TWO_PI, p[m.P_ZS] * (w_s - w_c) / TWO_PI
+            c_r, r_r = p[m.P_ZR] * th_c / TWO_PI, p[m.P_ZR] * w_c / TWO_PI
+        c_r = c_r + p[m.P_GAMMA_RS]
+        cyc_s, cyc_r = c_s - gs, c_r + gr
+        ks, kds = _stiffness(cyc_s, r_s, p[m.P_KS], p)
+        kr, kdr = _stiffness(cyc_r, r_r, p[m.P_KR], p)
+        es, eds = errors(cyc_s, r_s, False)
+        er, edr = errors(cyc_r, r_r, True)
+        ds, dds = x_s + x_n - es, v_s + v_n - eds
+        dr, ddr = -x_n - er, -v_n - edr
+        fs = ks * ds + p[m.P_DS] * dds
+        fr = kr * dr + p[m.P_DR] * ddr
+        ia, integ, ig = y[6 + 2 * n], y[7 + 2 * n], y[8 + 2 * n]
+        err = p[m.P_WREF] - w_s
+        v_cmd = p[m.P_KP] * err + integ
+        volts = np.clip(v_cmd, p[m.P_VMIN], p[m.P_VMAX])
+        dy[7 + 2 * n] = p[m.P_KI] * err + p[m.P_KAW] * (volts - v_cmd)
+        dy[6 + 2 * n] = (volts - p[m.P_RA] * ia - p[m.P_KB] * w_s) / p[m.P_LA]
+        emf = p[m.P_KG] * w_c
+        dy[8 + 2 * n] = (emf - (p[m.P_RG] + p[m.P_RL]) * ig) / p[m.P_LG]
+        t_in = p[m.P_KT] * ia - p[m.P_FRIC_IN] * w_s
+        t_out = -p[m.P_KG] * ig * p[m.P_GEN_REACT] - p[m.P_T_LOAD] - p[m.P_FRIC_OUT] * w_c
+        f_c = np.sum(cs * fs + cr * fr) + t_out / rc
+        f_s = -np.sum(fs) + t_in / rbs
+        udd_c, udd_s = f_c / mc, f_s / ms
+        dy[0], dy[1], dy[2], dy[3] = w_c, udd_c / rc, v_s, udd_s - (cs + cr) * udd_c
+        dy[4:4 + n] = v_n
+        dy[4 + n:4 + 2 * n] = (fr - fs) / mp + cr * udd_c
+        dy[il + 0] = volts * ia
+        dy[il + 1] = p[m.P_RA] * ia * ia
+        dy[il + 2] = p[m.P_RG] * ig * ig
+        dy[il + 3] = p[m.P_RL] * ig * ig
+        dy[il + 4] = p[m.P_T_LOAD] * w_c
+        dy[il + 5] = p[m.P_FRIC_IN] * w_s**2 + p[m.P_FRIC_OUT] * w_c**2
+        dy[il + 6] = np.sum(p[m.P_DS] * dds**2 + p[m.P_DR] * ddr**2)
+        dy[il + 7] = -np.sum(fs * eds + fr * edr)
+        dy[il + 8] = 0.5 * np.sum(kds * ds**2 + kdr * dr**2)
+        return dy
+
+    return rhs
