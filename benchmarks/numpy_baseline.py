@@ -31,7 +31,7 @@ def make_rhs(p: np.ndarray):
     gr = p[int(p[m.P_OFF_GR]):int(p[m.P_OFF_GR]) + n]
     ndef = int(p[m.P_NDEF])
     defects = p[int(p[m.P_OFF_DEF]):int(p[m.P_OFF_DEF]) + m.DEFECT_WIDTH * ndef].reshape(ndef, m.DEFECT_WIDTH)
-    rc, rbs, rbr = p[m.P_RC], p[m.P_RBS], p[m.P_RBR]
+    rc, rbs = p[m.P_RC], p[m.P_RBS]
     cs, cr = p[m.P_CS], p[m.P_CR]
     mc, ms, mp = p[m.P_MC], p[m.P_MS], p[m.P_MP]
     il = m.idx_ledger(n)

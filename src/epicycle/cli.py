@@ -28,7 +28,8 @@ app = typer.Typer(
 config_app = typer.Typer(no_args_is_help=True, help="Inspect configurations and presets.")
 app.add_typer(config_app, name="config")
 
-out = Console(highlight=False, soft_wrap=True)
+# tables keep their width when the output is a pipe or a file
+out = Console(highlight=False, soft_wrap=True, width=None if sys.stdout.isatty() else 160)
 err = Console(stderr=True, highlight=False, soft_wrap=True)
 
 ConfigArg = Annotated[Path | None, typer.Argument(help="configuration TOML file", show_default=False)]
@@ -276,12 +277,18 @@ def demo(fs: Annotated[float, typer.Option(help="sample rate, Hz")] = 10_000.0) 
     ]
     t.add_row("energy residual / input", "—", "", "", *(f"{x:.2e}" for x in resid))
     out.print(t)
+    shift = {
+        mode: max(abs(getattr(r, mode)[1] / getattr(r, mode)[0] - 1) for r in rows)
+        for mode in ("paper", "literal", "consistent")
+    }
     out.print(
         "literal = the paper's equations as printed (printed radii, no generator reaction torque; "
         "NOT energy-consistent: the residual is energy its generator creates).\n"
-        "consistent = epicycle's model: base radii from the tooth counts (ratio 1 + 87/18 = 5.833), "
-        "generator torque on the carrier. Neither mode can reproduce the case-2 drops in motor "
-        "current and torque: the load does not change and a defect moves no mean by more than 0.1 %."
+        "consistent = epicycle's model: base radii from the tooth counts, generator torque on the "
+        "carrier.\n"
+        f"Largest change of a mean from case 1 to case 2: paper {100 * shift['paper']:.1f} %, "
+        f"literal {100 * shift['literal']:.2f} %, consistent {100 * shift['consistent']:.2f} % — "
+        "the error leaves the load unchanged, so no consistent model lowers the mean motor current."
     )
     out.print(f"({time.perf_counter() - t0:.1f} s)")
 
