@@ -180,3 +180,48 @@ def test_same_inputs_same_outputs(paper):
     b = simulate(_with_error(paper, 1e-5), 0.3, 2000)
     for name in a.channels:
         assert np.array_equal(a[name], b[name]), name
+
+
+# ----------------------------------------------------------------------------- planets, control
+@pytest.mark.parametrize(("n", "zs", "zp", "zr"), [(1, 21, 39, 99), (4, 20, 40, 100), (5, 40, 20, 80)])
+def test_any_number_of_planets_shares_the_load(n, zs, zp, zr):
+    cfg = make_config(gear_set={"n_planets": n, "sun_teeth": zs, "planet_teeth": zp, "ring_teeth": zr},
+                      mesh={"stiffness_model": "constant"})
+    res = simulate(cfg, 0.4, 4000)
+    g = build_model(cfg).geometry
+    t_in = res.mean("motor_torque", 0.2) - cfg.motor.friction * res.mean("sun_speed", 0.2)
+    for j in range(1, n + 1):
+        assert res.mean(f"sun_mesh_force_{j}", 0.2) == pytest.approx(t_in / (n * g.r_bs), rel=1e-4)
+    assert res.mean("sun_speed", 0.2) / res.mean("carrier_speed", 0.2) == pytest.approx(1 + zr / zs,
+                                                                                         rel=1e-6)
+
+
+def test_voltage_limit_and_anti_windup(paper):
+    from epicycle.machines import operating_point
+
+    limited = paper.with_overrides({"controller.voltage_max": 200.0, "controller.anti_windup": 10.0})
+    res = simulate(limited, 4.0, 2000)
+    assert res["motor_voltage"].max() <= 200.0 + 1e-9
+    # saturated: the steady state is the open-loop one at 200 V (closed form of machines.py)
+    open_loop = paper.with_overrides({"controller.enabled": False, "motor.voltage": 200.0})
+    op = operating_point(open_loop, build_model(open_loop))
+    assert res.mean("sun_speed", 3.0) == pytest.approx(op.input_speed, rel=1e-3)
+    # back-calculation keeps the command near the limit; without it the integrator winds up
+    wound = simulate(limited.with_overrides({"controller.anti_windup": 0.0}), 4.0, 2000)
+    err = paper.controller.set_point - op.input_speed
+    assert res["controller_output"][-1] - 200.0 == pytest.approx(
+        paper.controller.ki * err / 10.0, rel=0.01)  # dI/dt = 0: V_cmd − V = K_i·e/K_aw
+    assert wound["controller_output"][-1] - 200.0 > 5 * (res["controller_output"][-1] - 200.0)
+
+
+def test_progress_is_reported_per_segment(paper):
+    calls = []
+    simulate(paper.with_overrides({"solver.chunk": 0.1}), 0.5, 1000,
+             progress=lambda f, w: calls.append(f))
+    assert len(calls) == 5 and calls[-1] == 1.0 and calls == sorted(calls)
+
+
+def test_module_from_stated_sun_radius():
+    cfg = make_config(gear_set={"module": None, "sun_pitch_radius": 0.042})
+    assert cfg.gear_set.effective_module == pytest.approx(0.004)
+    assert build_model(cfg).geometry.r_bs == pytest.approx(0.042 * math.cos(math.radians(20)))

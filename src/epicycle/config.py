@@ -63,7 +63,9 @@ class GearSetConfig(_Section):
     planet_positions_deg: tuple[float, ...] | None = Field(
         default=None, description="angular positions of the planets; default equally spaced"
     )
-    module: Positive = Field(description="transverse module m, m")
+    module: Positive | None = Field(
+        default=None, description="transverse module m, m; default 2·sun_pitch_radius/Z_s"
+    )
     pressure_angle_deg: Annotated[float, Field(gt=0, lt=45)] = Field(
         description="standard (generating) transverse pressure angle α₀, degrees"
     )
@@ -103,6 +105,14 @@ class GearSetConfig(_Section):
         default=True, description="geometry violations are errors (true) or warnings (false)"
     )
 
+    @property
+    def effective_module(self) -> float:
+        """The module used: as configured, or from the stated sun pitch radius."""
+        if self.module is not None:
+            return self.module
+        assert self.sun_pitch_radius is not None
+        return 2.0 * self.sun_pitch_radius / self.sun_teeth
+
     @model_validator(mode="after")
     def _check(self) -> GearSetConfig:
         if self.planet_positions_deg is not None and len(self.planet_positions_deg) != self.n_planets:
@@ -110,6 +120,8 @@ class GearSetConfig(_Section):
                 f"planet_positions_deg has {len(self.planet_positions_deg)} entries but "
                 f"n_planets = {self.n_planets}"
             )
+        if self.module is None and self.sun_pitch_radius is None:
+            raise ValueError("give the module or the sun_pitch_radius (module = 2·r_s/Z_s)")
         if self.ring_support == "torsional":
             if self.ring_inertia is None:
                 raise ValueError("ring_inertia is required when ring_support = 'torsional'")

@@ -69,7 +69,7 @@ def planet_positions(gs: GearSetConfig) -> tuple[float, ...]:
 
 def _standard(gs: GearSetConfig) -> tuple[float, float, float, float, float]:
     a0 = math.radians(gs.pressure_angle_deg)
-    m = gs.module
+    m = gs.effective_module
     r_bs = m * gs.sun_teeth * math.cos(a0) / 2
     r_bp = m * gs.planet_teeth * math.cos(a0) / 2
     r_br = m * gs.ring_teeth * math.cos(a0) / 2
@@ -141,7 +141,7 @@ def geometry_violations(gs: GearSetConfig) -> list[str]:
                 f"operating pressure angle for the {name}-planet mesh"
             )
     if n > 1:
-        tip_p = r_bp / math.cos(a0) + gs.module  # standard addendum
+        tip_p = r_bp / math.cos(a0) + gs.effective_module  # standard addendum
         gap = 2 * a_w * math.sin(math.pi / n) - 2 * tip_p
         if gap <= 0:
             out.append(f"{n} planets of {zp} teeth overlap on a {a_w * 1e3:.6g} mm carrier radius")
@@ -155,7 +155,7 @@ def geometry_violations(gs: GearSetConfig) -> list[str]:
                 f"{name}-mesh radii identity violated: r_c·cos({stated}°) = "
                 f"{a_w * math.cos(math.radians(stated)) * 1e3:.6g} mm but {rhs} = {c * a_w * 1e3:.6g} mm"
             )
-    m = gs.module
+    m = gs.effective_module
     for name, stated, z in (
         ("sun_pitch_radius", gs.sun_pitch_radius, zs),
         ("planet_pitch_radius", gs.planet_pitch_radius, zp),
@@ -190,7 +190,7 @@ def contact_ratios(gs: GearSetConfig) -> tuple[float, float]:
     ε = (length of the path of contact)/(base pitch), base pitch ``p_b = π·m·cos α₀``.
     """
     a0, r_bs, r_bp, r_br, a_w = _standard(gs)
-    m = gs.module
+    m = gs.effective_module
     ra_s = m * gs.sun_teeth / 2 + m
     ra_p = m * gs.planet_teeth / 2 + m
     ra_r = m * gs.ring_teeth / 2 - m  # internal gear: tip circle inside the pitch circle
