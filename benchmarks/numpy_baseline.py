@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from epicycle import model as m
+from epicycle.defects import DEFECT_WIDTH, SINUSOIDAL
 
 TWO_PI = 2 * np.pi
 
@@ -30,7 +31,9 @@ def make_rhs(p: np.ndarray):
     gs = p[int(p[m.P_OFF_GS]):int(p[m.P_OFF_GS]) + n]
     gr = p[int(p[m.P_OFF_GR]):int(p[m.P_OFF_GR]) + n]
     ndef = int(p[m.P_NDEF])
-    defects = p[int(p[m.P_OFF_DEF]):int(p[m.P_OFF_DEF]) + m.DEFECT_WIDTH * ndef].reshape(ndef, m.DEFECT_WIDTH)
+    defects = p[int(p[m.P_OFF_DEF]):int(p[m.P_OFF_DEF]) + DEFECT_WIDTH * ndef].reshape(ndef, DEFECT_WIDTH)
+    if np.any(defects[:, 0] != SINUSOIDAL):
+        raise NotImplementedError("baseline covers sinusoidal errors only")
     rc, rbs = p[m.P_RC], p[m.P_RBS]
     cs, cr = p[m.P_CS], p[m.P_CR]
     mc, ms, mp = p[m.P_MC], p[m.P_MS], p[m.P_MP]
@@ -39,7 +42,7 @@ def make_rhs(p: np.ndarray):
     def errors(cyc, rate, ring):
         e = np.zeros(n)
         ed = np.zeros(n)
-        for planet, code, amp, order, ph in defects:
+        for _, planet, code, _, amp, order, ph, _ in defects:
             if code == 2 or (code == 1) == ring:
                 arg = order * TWO_PI * cyc[int(planet)] + ph
                 e[int(planet)] += amp * np.sin(arg)

@@ -249,8 +249,45 @@ class SinusoidalError(_Section):
     order: Positive = Field(default=1.0, description="multiple of the mesh frequency")
     phase_deg: float = 0.0
 
+    @property
+    def size(self) -> float:
+        """Magnitude of the composite error it adds, m."""
+        return abs(self.amplitude)
 
-Defect = SinusoidalError
+
+class Spall(_Section):
+    """A local loss of material (spall or pit) on one tooth: a raised-cosine rise of the composite
+    error of depth ``depth`` over ``width_deg`` of the gear's rotation while the tooth is in mesh
+    (see :mod:`epicycle.defects`). On a planet, ``flank`` says which mesh sees it: the sun and the
+    ring mesh a planet tooth on opposite flanks."""
+
+    kind: Literal["spall"] = "spall"
+    gear: Literal["sun", "planet", "ring"]
+    planet: Annotated[int, Field(ge=1)] | None = Field(default=None, description="gear = planet")
+    tooth: Annotated[int, Field(ge=1)] = Field(default=1, description="tooth number, from 1")
+    flank: Literal["sun", "ring", "both"] = Field(
+        default="sun", description="planet: the flank meshing with the sun, the ring, or both"
+    )
+    depth: Positive = Field(description="material depth along the line of action, m")
+    width_deg: Positive = Field(default=10.0, description="angular width on the gear, degrees")
+
+    @property
+    def size(self) -> float:
+        """Magnitude of the composite error it adds, m."""
+        return self.depth
+
+    @model_validator(mode="after")
+    def _placement(self) -> Spall:
+        if self.gear == "planet" and self.planet is None:
+            raise ValueError("a planet spall needs planet = 1…N")
+        if self.gear != "planet" and self.planet is not None:
+            raise ValueError(f"a {self.gear} spall meets every planet: leave planet unset")
+        if self.gear != "planet" and self.flank != "sun":
+            raise ValueError("flank applies to planet spalls only")
+        return self
+
+
+Defect = Annotated[SinusoidalError | Spall, Field(discriminator="kind")]
 
 
 class ModelConfig(_Section):

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, cfunc, njit, types
 
+from .defects import defect_errors, pack_defects
 from .mesh import STIFFNESS_MODELS, TWO_PI, contact, stiffness
 
 # ------------------------------------------------------------------------ parameter vector layout
@@ -98,10 +99,11 @@ from .mesh import STIFFNESS_MODELS, TWO_PI, contact, stiffness
     P_OFF_DEF,
     P_OFF_SERIES,
     P_NSERIES,
+    P_ZP,
+    P_OFF_PSI,
     P_HEADER,
-) = range(65)
+) = range(67)
 
-DEFECT_WIDTH = 5  # planet index, mesh code (0 sun, 1 ring, 2 both), amplitude, order, phase
 MOTOR_DC, MOTOR_TORQUE, MOTOR_SERIES = 0, 1, 2
 
 # ------------------------------------------------------------------------ state layout
@@ -178,31 +180,12 @@ def _interp(t: float, p: np.ndarray, off: int, n: int) -> float:
     return p[off + n + lo] * (1.0 - w) + p[off + n + hi] * w
 
 
-@njit(cache=True, inline="always")
-def _errors(p: np.ndarray, planet: int, ring: bool, cycle: float, rate: float) -> tuple[float, float]:
-    """Composite transmission error e and ė of one mesh from the configured defects."""
-    e = 0.0
-    e_dot = 0.0
-    off = int(p[P_OFF_DEF])
-    for j in range(int(p[P_NDEF])):
-        base = off + DEFECT_WIDTH * j
-        if int(p[base]) != planet:
-            continue
-        code = int(p[base + 1])
-        if code == 2 or (code == 1) == ring:
-            amp, order, ph = p[base + 2], p[base + 3], p[base + 4]
-            arg = order * TWO_PI * cycle + ph
-            e += amp * math.sin(arg)
-            e_dot += amp * math.cos(arg) * order * TWO_PI * rate
-    return e, e_dot
-
-
 @njit(cache=True)
 def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.ndarray) -> None:
     """Right-hand side dy = f(t, y); when ``out`` is non-empty also the output channels."""
     n = int(p[P_N])
     record = out.shape[0] > 0
-    rc, rbs, _rbp, rbr = p[P_RC], p[P_RBS], p[P_RBP], p[P_RBR]
+    rc, rbs, rbp, rbr = p[P_RC], p[P_RBS], p[P_RBP], p[P_RBR]
     cs, cr = p[P_CS], p[P_CR]
     mc, ms, mp, mr = p[P_MC], p[P_MS], p[P_MP], p[P_MR]
     csr = cs + cr
@@ -227,13 +210,14 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
         rate_s = p[P_ZS] * (w_s - w_c) / TWO_PI
         cyc_r = p[P_ZR] * (th_c - th_r) / TWO_PI
         rate_r = p[P_ZR] * (w_c - w_r) / TWO_PI
-    cyc_r += p[P_GAMMA_RS]
+    zs, zr, zp = p[P_ZS], p[P_ZR], p[P_ZP]
+    n_def, off_def = int(p[P_NDEF]), int(p[P_OFF_DEF])
 
     kmodel = int(p[P_KMODEL])
     kvar, kphase, width = p[P_KVAR], p[P_KPHASE], p[P_WIDTH]
     separation = p[P_SEPARATION] > 0.5
     backlash, flank = p[P_BACKLASH], p[P_FLANK]
-    off_gs, off_gr = int(p[P_OFF_GS]), int(p[P_OFF_GR])
+    off_gs, off_gr, off_psi = int(p[P_OFF_GS]), int(p[P_OFF_GR]), int(p[P_OFF_PSI])
 
     f_c = 0.0  # generalised forces on u_c, u_s, u_r
     f_s = 0.0
@@ -246,10 +230,18 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
     for j in range(n):
         x_n = y[I_XP + j]
         v_n = y[I_XP + n + j]
+        # geometric tooth counts at planet j's contacts (defects.py)
+        psi = p[off_psi + j]
+        th_n = (x_n - cr * rc * th_c) / rbp
+        w_n = (v_n - cr * ud_c) / rbp
+        count_s = zs * (th_s - th_c - psi) / TWO_PI
+        count_r = zr * (th_c + psi - th_r) / TWO_PI
+        count_p = zp * (th_c + psi - th_n) / TWO_PI
+        rate_p = zp * (w_c - w_n) / TWO_PI
         # sun-planet mesh
         cyc = cyc_s - p[off_gs + j]
         k, kd = stiffness(cyc, rate_s, p[P_KS], kmodel, kvar, kphase, p[P_DUTY_S], width)
-        e, ed = _errors(p, j, False, cyc, rate_s)
+        e, ed = defect_errors(p, off_def, n_def, j, False, cyc, rate_s, count_s, count_p, rate_p)
         d = x_s + x_n - e
         dd = v_s + v_n - ed
         fs, deff_s, fdmp, on = contact(d, dd, k, p[P_DS], flank, separation, backlash)
@@ -263,9 +255,9 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
             out[2 * n + j] = fs
             out[4 * n + j] = k
         # ring-planet mesh
-        cyc = cyc_r + p[off_gr + j]
+        cyc = cyc_r + p[off_gr + j] + p[P_GAMMA_RS]
         k, kd = stiffness(cyc, rate_r, p[P_KR], kmodel, kvar, kphase, p[P_DUTY_R], width)
-        e, ed = _errors(p, j, True, cyc, rate_r)
+        e, ed = defect_errors(p, off_def, n_def, j, True, cyc, rate_r, count_r, count_p, rate_p)
         d = x_r - x_n - e
         dd = v_r - v_n - ed
         fr, deff_r, fdmp, on = contact(d, dd, k, p[P_DR], flank, separation, backlash)
@@ -508,10 +500,7 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
         f_mesh = gs.ring_teeth * w_c_nom / (2 * math.pi)
     time_phase = config.model.mesh_phase == "time"
 
-    defects = []
-    codes = {"sun": 0, "ring": 1, "both": 2}
-    for d in config.defects:
-        defects += [d.planet - 1, codes[d.mesh], d.amplitude, d.order, math.radians(d.phase_deg)]
+    defects = pack_defects(config)
 
     series_t, series_v = (np.empty(0), np.empty(0)) if torque_series is None else torque_series
     if motor.kind == "dc_motor":
@@ -521,7 +510,8 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
 
     off_gs = P_HEADER
     off_gr = off_gs + n
-    off_def = off_gr + n
+    off_psi = off_gr + n
+    off_def = off_psi + n
     off_series = off_def + len(defects)
     n_par = off_series + 2 * len(series_t)
     p = np.zeros(n_par)
@@ -571,7 +561,9 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     p[P_OFF_GS], p[P_OFF_GR], p[P_OFF_DEF] = off_gs, off_gr, off_def
     p[P_OFF_SERIES], p[P_NSERIES] = off_series, len(series_t)
     p[off_gs:off_gr] = gam_s
-    p[off_gr:off_def] = gam_r
+    p[off_gr:off_psi] = gam_r
+    p[off_psi:off_def] = g.psi
+    p[P_OFF_PSI], p[P_ZP] = off_psi, gs.planet_teeth
     p[off_def:off_series] = defects
     p[off_series : off_series + len(series_t)] = series_t
     p[off_series + len(series_t) :] = series_v

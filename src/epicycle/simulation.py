@@ -64,7 +64,7 @@ def _initial_state(config: Config, model, op) -> np.ndarray:
 
 def _tolerance_scales(config: Config, model, op) -> _Scales:
     k_min = min(config.mesh.sun_stiffness, config.mesh.ring_stiffness)
-    te = max((abs(d.amplitude) for d in config.defects), default=0.0)
+    te = max((d.size for d in config.defects), default=0.0)
     defl = max(abs(op.mesh_force) / k_min, te, 1e-9) if op is not None else max(te, 1e-6)
     omega_n = math.sqrt(config.mesh.sun_stiffness / model.masses[2])
     power = abs(op.input_torque * op.input_speed) if op is not None else 0.0
