@@ -54,8 +54,13 @@ print(json.dumps({"startup_s": t1 - t0,
 
 
 def child(env: dict, duration: float = 0.0, fs: float = 0.0) -> dict:
-    out = subprocess.run([sys.executable, "-c", CHILD, str(duration), str(fs)], env=env,
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD, str(duration), str(fs)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -72,16 +77,20 @@ def main() -> None:
         args.duration = 2.0
 
     cfg = load_preset("paper", {"solver.rtol": args.rtol})
-    print(f"paper preset, {args.duration:g} s of model time, output at {args.fs:g} Hz, "
-          f"rtol {args.rtol:g}; epicycle method {cfg.solver.method}")
+    print(
+        f"paper preset, {args.duration:g} s of model time, output at {args.fs:g} Hz, "
+        f"rtol {args.rtol:g}; epicycle method {cfg.solver.method}"
+    )
 
     # compile time: a fresh process with an empty numba cache, then the same cache again
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         cold = child(env)["startup_s"]
         warm = statistics.median(child(env)["startup_s"] for _ in range(3))
-    print(f"start-up incl. JIT compile: cold cache {cold:.2f} s, warm cache {warm:.2f} s "
-          "(import + load of compiled code + a 10 ms run)")
+    print(
+        f"start-up incl. JIT compile: cold cache {cold:.2f} s, warm cache {warm:.2f} s "
+        "(import + load of compiled code + a 10 ms run)"
+    )
 
     simulate(cfg, 0.01, 1000)  # make sure this process has the compiled code loaded
     times, result = [], None
@@ -90,8 +99,10 @@ def main() -> None:
         result = simulate(cfg, args.duration, args.fs)
         times.append(time.perf_counter() - t0)
     ep = statistics.median(times)
-    print(f"epicycle ({cfg.solver.method}):  median {ep:.3f} s over {args.repeat} runs "
-          f"({result.solver['steps']} steps)")
+    print(
+        f"epicycle ({cfg.solver.method}):  median {ep:.3f} s over {args.repeat} runs "
+        f"({result.solver['steps']} steps)"
+    )
 
     for method in ("DOP853", "LSODA"):
         c = cfg.with_overrides({"solver.method": method})
@@ -110,27 +121,44 @@ def main() -> None:
         runs = []
         for _ in range(args.baseline_repeat):
             t0 = time.perf_counter()
-            sol = solve_ivp(rhs, (0.0, t_eval[-1]), y0, method=method, t_eval=t_eval,
-                            rtol=args.rtol, atol=atols, max_step=result.solver["max_step"])
+            sol = solve_ivp(
+                rhs,
+                (0.0, t_eval[-1]),
+                y0,
+                method=method,
+                t_eval=t_eval,
+                rtol=args.rtol,
+                atol=atols,
+                max_step=result.solver["max_step"],
+            )
             runs.append(time.perf_counter() - t0)
         base[method] = (statistics.median(runs), sol)
         agree = np.abs(sol.y[1] - result["carrier_speed"]).max()
-        print(f"baseline numpy RHS + solve_ivp {method}: median {base[method][0]:.2f} s "
-              f"({sol.nfev} RHS calls); max |Δω_c| vs epicycle {agree:.2e} rad/s")
+        print(
+            f"baseline numpy RHS + solve_ivp {method}: median {base[method][0]:.2f} s "
+            f"({sol.nfev} RHS calls); max |Δω_c| vs epicycle {agree:.2e} rad/s"
+        )
     try:  # the other compiled candidate evaluated: SUNDIALS CVODE through scikit-sundae
         from sksundae.cvode import CVODE
 
         from epicycle.model import rhs as compiled_rhs
 
         p = model.params
-        solver = CVODE(lambda t, y, yp: yp.__setitem__(slice(None), compiled_rhs(t, y, p)),
-                       method="Adams", rtol=args.rtol, atol=atols, max_step=result.solver["max_step"],
-                       max_num_steps=10**7)
+        solver = CVODE(
+            lambda t, y, yp: yp.__setitem__(slice(None), compiled_rhs(t, y, p)),
+            method="Adams",
+            rtol=args.rtol,
+            atol=atols,
+            max_step=result.solver["max_step"],
+            max_num_steps=10**7,
+        )
         t0 = time.perf_counter()
         sol = solver.solve(t_eval, y0)
         cv = time.perf_counter() - t0
-        print(f"scikit-sundae CVODE (Adams) + compiled RHS called from Python: {cv:.2f} s "
-              f"(success {sol.success})")
+        print(
+            f"scikit-sundae CVODE (Adams) + compiled RHS called from Python: {cv:.2f} s "
+            f"(success {sol.success})"
+        )
     except ImportError:
         print("scikit-sundae not installed: CVODE candidate skipped")
     print()
@@ -138,8 +166,10 @@ def main() -> None:
     print(f"ratio baseline RK45  / epicycle: {base['RK45'][0] / ep:6.1f}x   (target ≥ 100x)")
 
     mem = child(dict(os.environ), args.duration, args.fs)["peak_rss_mb"]
-    print(f"peak memory of a process running {args.duration:g} s at {args.fs:g} Hz: {mem:.0f} MB "
-          "(target < 500 MB)")
+    print(
+        f"peak memory of a process running {args.duration:g} s at {args.fs:g} Hz: {mem:.0f} MB "
+        "(target < 500 MB)"
+    )
 
 
 if __name__ == "__main__":

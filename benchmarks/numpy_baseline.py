@@ -28,10 +28,10 @@ def _stiffness(cyc, rate, kmean, p):
 
 def make_rhs(p: np.ndarray):
     n = int(p[m.P_N])
-    gs = p[int(p[m.P_OFF_GS]):int(p[m.P_OFF_GS]) + n]
-    gr = p[int(p[m.P_OFF_GR]):int(p[m.P_OFF_GR]) + n]
+    gs = p[int(p[m.P_OFF_GS]) : int(p[m.P_OFF_GS]) + n]
+    gr = p[int(p[m.P_OFF_GR]) : int(p[m.P_OFF_GR]) + n]
     ndef = int(p[m.P_NDEF])
-    defects = p[int(p[m.P_OFF_DEF]):int(p[m.P_OFF_DEF]) + DEFECT_WIDTH * ndef].reshape(ndef, DEFECT_WIDTH)
+    defects = p[int(p[m.P_OFF_DEF]) : int(p[m.P_OFF_DEF]) + DEFECT_WIDTH * ndef].reshape(ndef, DEFECT_WIDTH)
     if np.any(defects[:, 0] != SINUSOIDAL):
         raise NotImplementedError("baseline covers sinusoidal errors only")
     rc, rbs = p[m.P_RC], p[m.P_RBS]
@@ -52,7 +52,7 @@ def make_rhs(p: np.ndarray):
     def rhs(t, y):
         dy = np.zeros_like(y)
         th_c, w_c, x_s, v_s = y[0], y[1], y[2], y[3]
-        x_n, v_n = y[4:4 + n], y[4 + n:4 + 2 * n]
+        x_n, v_n = y[4 : 4 + n], y[4 + n : 4 + 2 * n]
         ud_c = rc * w_c
         ud_s = v_s + (cs + cr) * ud_c
         w_s = ud_s / rbs
@@ -88,8 +88,8 @@ def make_rhs(p: np.ndarray):
         f_s = -np.sum(fs) + t_in / rbs
         udd_c, udd_s = f_c / mc, f_s / ms
         dy[0], dy[1], dy[2], dy[3] = w_c, udd_c / rc, v_s, udd_s - (cs + cr) * udd_c
-        dy[4:4 + n] = v_n
-        dy[4 + n:4 + 2 * n] = (fr - fs) / mp + cr * udd_c
+        dy[4 : 4 + n] = v_n
+        dy[4 + n : 4 + 2 * n] = (fr - fs) / mp + cr * udd_c
         dy[il + 0] = volts * ia
         dy[il + 1] = p[m.P_RA] * ia * ia
         dy[il + 2] = p[m.P_RG] * ig * ig

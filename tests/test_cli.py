@@ -31,7 +31,7 @@ def test_config_show_loads_back(capsys, tmp_path):
         (("info", "--preset", "nrel-5mw", "--set", "gear_set.sun_teeth=0"), "gear_set.sun_teeth"),
         (("info", "--preset", "nrel-5mw", "--set", "mesh.sun_stiffness=nan"), "mesh.sun_stiffness"),
         (("info", "--preset", "nrel-5mw", "--set", "mesh.nonsense=1"), "mesh.nonsense"),
-        (("info", "--preset", "nrel-5mw", "--set", "solver.rtol=\"x\""), "solver.rtol"),
+        (("info", "--preset", "nrel-5mw", "--set", 'solver.rtol="x"'), "solver.rtol"),
         (("info", "missing.toml"), "missing.toml"),
         (("info", "--preset", "nope"), "unknown preset"),
         (("simulate", "--preset", "nrel-5mw", "--duration", "-1"), "duration"),
@@ -49,8 +49,18 @@ def test_bad_input_is_one_line_and_exit_2(capsys, args, needle):
 
 
 def test_solver_failure_is_reported(capsys):
-    code, _, err = run(capsys, "simulate", "--preset", "paper", "--duration", "0.5", "--set",
-                       "generator.inductance=1e-13", "--set", "solver.max_steps_per_chunk=2000")
+    code, _, err = run(
+        capsys,
+        "simulate",
+        "--preset",
+        "paper",
+        "--duration",
+        "0.5",
+        "--set",
+        "generator.inductance=1e-13",
+        "--set",
+        "solver.max_steps_per_chunk=2000",
+    )
     assert code == 1
     assert "integration failed" in err and "Traceback" not in err
 
@@ -73,8 +83,19 @@ def test_info_json_matches_the_kinematics(capsys):
 
 def test_simulate_json_and_plot(capsys, tmp_path):
     run_file = tmp_path / "run.parquet"
-    code, out, _ = run(capsys, "simulate", "--preset", "nrel-5mw", "--duration", "0.2", "--fs", "2000",
-                       "--out", str(run_file), "--json")
+    code, out, _ = run(
+        capsys,
+        "simulate",
+        "--preset",
+        "nrel-5mw",
+        "--duration",
+        "0.2",
+        "--fs",
+        "2000",
+        "--out",
+        str(run_file),
+        "--json",
+    )
     assert code == 0
     data = json.loads(out)
     assert abs(data["energy_residual"]) < 1e-6
@@ -82,8 +103,17 @@ def test_simulate_json_and_plot(capsys, tmp_path):
     assert set(data["channels"]["sun_speed"]) == {"mean", "rms", "peak_to_peak"}
     for kind in ("time", "spectrum"):
         png = tmp_path / f"{kind}.png"
-        code, _, err = run(capsys, "plot", str(run_file), "--channels", "sun_speed,generator_current",
-                           "--kind", kind, "--out", str(png))
+        code, _, err = run(
+            capsys,
+            "plot",
+            str(run_file),
+            "--channels",
+            "sun_speed,generator_current",
+            "--kind",
+            kind,
+            "--out",
+            str(png),
+        )
         assert code == 0, err
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     code, _, err = run(capsys, "plot", str(run_file), "--channels", "nope", "--out", str(png))

@@ -11,9 +11,16 @@ from epicycle.kinematics import fault_frequencies, report, rotational_harmonics,
 def test_worked_example_frequencies():
     ff = fault_frequencies(19, 17, 56, 3, 12.1 / 60)
     expected = {
-        "carrier": 0.2017, "sun": 0.7961, "mesh": 11.293, "planet_relative": -0.6643,
-        "planet": -0.4626, "sun_local": 1.7832, "planet_local": 0.6643,
-        "planet_both_flanks": 1.3286, "ring_local": 0.605, "planet_pass": 0.605,
+        "carrier": 0.2017,
+        "sun": 0.7961,
+        "mesh": 11.293,
+        "planet_relative": -0.6643,
+        "planet": -0.4626,
+        "sun_local": 1.7832,
+        "planet_local": 0.6643,
+        "planet_both_flanks": 1.3286,
+        "ring_local": 0.605,
+        "planet_pass": 0.605,
     }
     for key, value in expected.items():
         assert ff[key] == pytest.approx(value, abs=6e-4), key

@@ -37,8 +37,9 @@ def test_null_vector_gives_tooth_ratio(preset):
     gs = cfg.gear_set
     assert theta[1] / theta[0] == pytest.approx(1 + gs.ring_teeth / gs.sun_teeth, rel=1e-12)
     # planets turn backwards: θ_p/θ_c = 1 − Z_r/Z_p
-    assert theta[2:] / theta[0] == pytest.approx([1 - gs.ring_teeth / gs.planet_teeth] * gs.n_planets,
-                                                 rel=1e-12)
+    assert theta[2:] / theta[0] == pytest.approx(
+        [1 - gs.ring_teeth / gs.planet_teeth] * gs.n_planets, rel=1e-12
+    )
 
 
 def test_null_vector_of_paper_literal_is_the_printed_ratio(paper_literal):
@@ -52,8 +53,9 @@ def test_null_vector_of_paper_literal_is_the_printed_ratio(paper_literal):
 
 
 def test_torsional_ring_adds_one_coordinate_and_keeps_one_rigid_mode():
-    cfg = make_config(gear_set={"ring_support": "torsional", "ring_inertia": 0.8,
-                                "ring_support_stiffness": 1e6})
+    cfg = make_config(
+        gear_set={"ring_support": "torsional", "ring_inertia": 0.8, "ring_support_stiffness": 1e6}
+    )
     M, K, _ = linear_matrices(cfg)
     assert M.shape == (6, 6)
     w = np.linalg.eigvalsh(K)
@@ -68,20 +70,30 @@ def _state_from_u(model, u, ud):
     y = np.zeros(state_size(n))
     y[I_THC], y[I_WC] = u[0] / g.r_c, ud[0] / g.r_c
     y[I_XS], y[I_VS] = u[1] - (cs + cr) * u[0], ud[1] - (cs + cr) * ud[0]
-    y[I_XP:I_XP + n] = u[2:2 + n] + cr * u[0]
-    y[I_XP + n:I_XP + 2 * n] = ud[2:2 + n] + cr * ud[0]
+    y[I_XP : I_XP + n] = u[2 : 2 + n] + cr * u[0]
+    y[I_XP + n : I_XP + 2 * n] = ud[2 : 2 + n] + cr * ud[0]
     return y
 
 
 @pytest.mark.parametrize("preset", ["nrel-5mw", "dtu-5mw", "test"])
 def test_kernel_matches_assembled_matrices(preset):
     if preset == "test":
-        cfg = make_config(motor=FREE, generator=NO_GEN, controller={"enabled": False},
-                          gear_set={"n_planets": 4, "sun_teeth": 20, "ring_teeth": 100,
-                                    "planet_teeth": 40})
+        cfg = make_config(
+            motor=FREE,
+            generator=NO_GEN,
+            controller={"enabled": False},
+            gear_set={"n_planets": 4, "sun_teeth": 20, "ring_teeth": 100, "planet_teeth": 40},
+        )
     else:
-        cfg = load_preset(preset, {"mesh.stiffness_model": "constant", "motor.torque": 0.0,
-                                   "generator.enabled": False, "motor.inertia": 0.0})
+        cfg = load_preset(
+            preset,
+            {
+                "mesh.stiffness_model": "constant",
+                "motor.torque": 0.0,
+                "generator.enabled": False,
+                "motor.inertia": 0.0,
+            },
+        )
     model = build_model(cfg)
     M, K, C = linear_matrices(cfg)
     rng = np.random.default_rng(1)
@@ -97,14 +109,19 @@ def test_kernel_matches_assembled_matrices(preset):
     udd = np.empty(n)
     udd[0] = udd_c
     udd[1] = dy[I_VS] + (cs + cr) * udd_c
-    udd[2:] = dy[I_XP + np_:I_XP + 2 * np_] - cr * udd_c
+    udd[2:] = dy[I_XP + np_ : I_XP + 2 * np_] - cr * udd_c
     expected = -np.linalg.solve(M, K @ u + C @ ud)
     np.testing.assert_allclose(udd, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
 
 
 def test_rigid_rotation_has_zero_deflection_and_tooth_ratio():
-    cfg = make_config(motor=FREE, generator=NO_GEN, controller={"enabled": False},
-                      mesh={"damping_ratio": 0.0}, solver={"initial_state": "rest"})
+    cfg = make_config(
+        motor=FREE,
+        generator=NO_GEN,
+        controller={"enabled": False},
+        mesh={"damping_ratio": 0.0},
+        solver={"initial_state": "rest"},
+    )
     model = build_model(cfg)
     y0 = np.zeros(model.n_state)
     y0[I_WC] = 3.0

@@ -32,13 +32,28 @@ def test_round_trip_is_lossless(result, tmp_path, suffix):
 
 def test_required_channels_exist(result):
     required = [
-        "sun_angle", "sun_speed", "carrier_angle", "carrier_speed", "transmission_error",
-        "motor_voltage", "motor_current", "motor_torque", "generator_voltage", "generator_current",
-        "generator_torque", "controller_output",
+        "sun_angle",
+        "sun_speed",
+        "carrier_angle",
+        "carrier_speed",
+        "transmission_error",
+        "motor_voltage",
+        "motor_current",
+        "motor_torque",
+        "generator_voltage",
+        "generator_current",
+        "generator_torque",
+        "controller_output",
     ]
     for j in (1, 2, 3):
-        required += [f"planet_angle_{j}", f"planet_speed_{j}", f"sun_mesh_deflection_{j}",
-                     f"ring_mesh_deflection_{j}", f"sun_mesh_force_{j}", f"ring_mesh_force_{j}"]
+        required += [
+            f"planet_angle_{j}",
+            f"planet_speed_{j}",
+            f"sun_mesh_deflection_{j}",
+            f"ring_mesh_deflection_{j}",
+            f"sun_mesh_force_{j}",
+            f"ring_mesh_force_{j}",
+        ]
     missing = [c for c in required if c not in result.channels]
     assert not missing
     assert all(result[c].shape == result.time.shape for c in result.names)
@@ -74,8 +89,10 @@ def test_torque_series_drives_the_carrier(tmp_path):
     t_rated, t_step = 3945985.0, 4500000.0
     series = tmp_path / "torque.csv"
     series.write_text(f"time,torque\n0,{t_rated}\n0.1,{t_rated}\n0.1001,{t_step}\n1,{t_step}\n", "utf-8")
-    cfg = load_preset("nrel-5mw", {"motor.torque": 0.0, "motor.torque_file": str(series),
-                                   "mesh.stiffness_model": "constant"})
+    cfg = load_preset(
+        "nrel-5mw",
+        {"motor.torque": 0.0, "motor.torque_file": str(series), "mesh.stiffness_model": "constant"},
+    )
     res = simulate(cfg, 0.3, 2000)
     w = res["carrier_speed"]
     assert abs(w[int(0.099 * 2000)] - w[0]) < 1e-9 * w[0]

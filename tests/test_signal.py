@@ -22,8 +22,12 @@ MATLAB_DBC = 10 * math.log10((0.01**2 + 0.005**2) / 2**2)  # −45.05 dBc, the d
 
 def _matlab_example(fs=1000.0, n=1000, f0=100.0, dc=0.0):
     t = np.arange(n) / fs
-    return dc + 2 * np.cos(2 * np.pi * f0 * t) + 0.01 * np.cos(2 * np.pi * 2 * f0 * t) \
+    return (
+        dc
+        + 2 * np.cos(2 * np.pi * f0 * t)
+        + 0.01 * np.cos(2 * np.pi * 2 * f0 * t)
         + 0.005 * np.cos(2 * np.pi * 3 * f0 * t)
+    )
 
 
 def test_matlab_documentation_example():
@@ -85,7 +89,11 @@ def test_default_estimator_ceiling_is_sqrt5():
 
 def test_given_fundamental_and_rms_methods():
     t = np.arange(3000) / 1000.0
-    x = 1.0 * np.cos(2 * np.pi * 50 * t) + 0.3 * np.cos(2 * np.pi * 100 * t) + 0.1 * np.cos(2 * np.pi * 77 * t)
+    x = (
+        1.0 * np.cos(2 * np.pi * 50 * t)
+        + 0.3 * np.cos(2 * np.pi * 100 * t)
+        + 0.1 * np.cos(2 * np.pi * 77 * t)
+    )
     h = thd_given(x, 1000.0, 50.0)
     assert h.percent == pytest.approx(30.0, rel=1e-3)  # only the harmonic counts
     r = thd_given(x, 1000.0, 50.0, method="rms")

@@ -57,9 +57,13 @@ def test_static_load_sharing(positions):
 
 # ----------------------------------------------------------------------------- energy
 def test_undamped_unforced_energy_is_conserved():
-    cfg = make_config(motor={"kind": "torque", "torque": 0.0, "friction": 0.0},
-                      generator={"enabled": False}, controller={"enabled": False},
-                      mesh={"damping_ratio": 0.0}, solver={"initial_state": "rest", "rtol": 1e-9})
+    cfg = make_config(
+        motor={"kind": "torque", "torque": 0.0, "friction": 0.0},
+        generator={"enabled": False},
+        controller={"enabled": False},
+        mesh={"damping_ratio": 0.0},
+        solver={"initial_state": "rest", "rtol": 1e-9},
+    )
     model = build_model(cfg)
     y0 = np.zeros(model.n_state)
     y0[I_WC], y0[I_XS], y0[I_XP], y0[I_VS] = 4.0, 2e-6, -1e-6, 1e-3
@@ -92,8 +96,14 @@ def test_energy_ledger_balances(variant, paper, paper_literal):
     elif variant == "backlash":
         cfg = _with_error(paper.with_overrides({"mesh.backlash": 2e-5}), 1e-4)
     elif variant == "torsional_ring":
-        cfg = make_config(gear_set={"ring_support": "torsional", "ring_inertia": 0.8,
-                                    "ring_support_stiffness": 2e6, "ring_support_damping": 50.0})
+        cfg = make_config(
+            gear_set={
+                "ring_support": "torsional",
+                "ring_inertia": 0.8,
+                "ring_support_stiffness": 2e6,
+                "ring_support_damping": 50.0,
+            }
+        )
     elif variant == "literal":
         cfg = paper_literal
     res = simulate(cfg, 1.0, 5000)
@@ -112,8 +122,10 @@ def test_energy_ledger_balances(variant, paper, paper_literal):
 
 
 def test_no_free_energy(paper, paper_literal):
-    for cfg, consistent in ((paper.with_overrides({"solver.initial_state": "operating_point"}), True),
-                            (paper_literal, False)):
+    for cfg, consistent in (
+        (paper.with_overrides({"solver.initial_state": "operating_point"}), True),
+        (paper_literal, False),
+    ):
         res = simulate(_with_error(cfg, 1e-5), 1.5, 5000)
         m = res.window(1.0)
         p_gen = np.mean(res["generator_voltage"][m] * res["generator_current"][m])
@@ -151,8 +163,7 @@ def test_halving_tolerance_changes_channels_by_less_than_tolerance(paper):
     for rtol in (1e-6, 5e-7, 1e-10):
         cfg = base.with_overrides({"solver.rtol": rtol, "solver.atol": rtol * 1e-2})
         runs[rtol] = simulate(cfg, 0.5, 4000)
-    for name in ("motor_current", "generator_current", "sun_speed", "sun_mesh_force_1",
-                 "transmission_error"):
+    for name in ("motor_current", "generator_current", "sun_speed", "sun_mesh_force_1", "transmission_error"):
         scale = np.abs(runs[1e-10][name]).max()
         d_half = np.abs(runs[1e-6][name] - runs[5e-7][name]).max() / scale
         d_ref = np.abs(runs[1e-6][name] - runs[1e-10][name]).max() / scale
@@ -185,15 +196,16 @@ def test_same_inputs_same_outputs(paper):
 # ----------------------------------------------------------------------------- planets, control
 @pytest.mark.parametrize(("n", "zs", "zp", "zr"), [(1, 21, 39, 99), (4, 20, 40, 100), (5, 40, 20, 80)])
 def test_any_number_of_planets_shares_the_load(n, zs, zp, zr):
-    cfg = make_config(gear_set={"n_planets": n, "sun_teeth": zs, "planet_teeth": zp, "ring_teeth": zr},
-                      mesh={"stiffness_model": "constant"})
+    cfg = make_config(
+        gear_set={"n_planets": n, "sun_teeth": zs, "planet_teeth": zp, "ring_teeth": zr},
+        mesh={"stiffness_model": "constant"},
+    )
     res = simulate(cfg, 0.4, 4000)
     g = build_model(cfg).geometry
     t_in = res.mean("motor_torque", 0.2) - cfg.motor.friction * res.mean("sun_speed", 0.2)
     for j in range(1, n + 1):
         assert res.mean(f"sun_mesh_force_{j}", 0.2) == pytest.approx(t_in / (n * g.r_bs), rel=1e-4)
-    assert res.mean("sun_speed", 0.2) / res.mean("carrier_speed", 0.2) == pytest.approx(1 + zr / zs,
-                                                                                         rel=1e-6)
+    assert res.mean("sun_speed", 0.2) / res.mean("carrier_speed", 0.2) == pytest.approx(1 + zr / zs, rel=1e-6)
 
 
 def test_voltage_limit_and_anti_windup(paper):
@@ -210,14 +222,14 @@ def test_voltage_limit_and_anti_windup(paper):
     wound = simulate(limited.with_overrides({"controller.anti_windup": 0.0}), 4.0, 2000)
     err = paper.controller.set_point - op.input_speed
     assert res["controller_output"][-1] - 200.0 == pytest.approx(
-        paper.controller.ki * err / 10.0, rel=0.01)  # dI/dt = 0: V_cmd − V = K_i·e/K_aw
+        paper.controller.ki * err / 10.0, rel=0.01
+    )  # dI/dt = 0: V_cmd − V = K_i·e/K_aw
     assert wound["controller_output"][-1] - 200.0 > 5 * (res["controller_output"][-1] - 200.0)
 
 
 def test_progress_is_reported_per_segment(paper):
     calls = []
-    simulate(paper.with_overrides({"solver.chunk": 0.1}), 0.5, 1000,
-             progress=lambda f, w: calls.append(f))
+    simulate(paper.with_overrides({"solver.chunk": 0.1}), 0.5, 1000, progress=lambda f, w: calls.append(f))
     assert len(calls) == 5 and calls[-1] == 1.0 and calls == sorted(calls)
 
 

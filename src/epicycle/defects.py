@@ -46,8 +46,16 @@ def pack_defects(config) -> list[float]:
     rows: list[float] = []
     for d in config.defects:
         if d.kind == "sinusoidal":
-            rows += [SINUSOIDAL, d.planet - 1, meshes[d.mesh], GEAR_PLANET,
-                     d.amplitude, d.order, math.radians(d.phase_deg), gs.planet_teeth]
+            rows += [
+                SINUSOIDAL,
+                d.planet - 1,
+                meshes[d.mesh],
+                GEAR_PLANET,
+                d.amplitude,
+                d.order,
+                math.radians(d.phase_deg),
+                gs.planet_teeth,
+            ]
         else:
             z = teeth[d.gear]
             if d.gear == "planet":
@@ -77,8 +85,16 @@ def _window(d: float, width: float, rate: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def defect_errors(
-    table, offset: int, count: int, planet: int, ring: bool, cycle: float, rate: float,
-    gear_count: float, planet_count: float, planet_rate: float,
+    table,
+    offset: int,
+    count: int,
+    planet: int,
+    ring: bool,
+    cycle: float,
+    rate: float,
+    gear_count: float,
+    planet_count: float,
+    planet_rate: float,
 ) -> tuple[float, float]:
     """Composite error ``e`` and ``ė`` that the defects add to one mesh.
 

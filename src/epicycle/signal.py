@@ -82,7 +82,9 @@ def psd(
     raise ValueError(f"method must be 'periodogram' or 'welch' (got {method!r})")
 
 
-def amplitude_spectrum(x: ArrayLike, fs: float, window: str | tuple = "hann") -> tuple[np.ndarray, np.ndarray]:
+def amplitude_spectrum(
+    x: ArrayLike, fs: float, window: str | tuple = "hann"
+) -> tuple[np.ndarray, np.ndarray]:
     """One-sided peak-amplitude spectrum, mean removed: ``sqrt(2·P)`` of the ``"spectrum"`` scaling.
 
     A sinusoid ``A·cos(2πf₀t)`` centred on a bin shows amplitude ``A``; between bins the window's
@@ -135,7 +137,7 @@ def amplitude_at(
     lo, hi = max(i - search_bins, 1), min(i + search_bins + 1, f.size)
     peak = lo + int(np.argmax(p[lo:hi]))
     a, b = _lobe(p, peak, lo_limit=1)
-    return float(np.sqrt(2.0 * np.sum(p[a:b + 1]) * df))
+    return float(np.sqrt(2.0 * np.sum(p[a : b + 1]) * df))
 
 
 def band_power(x: ArrayLike, fs: float, f_lo: float, f_hi: float, window: str | tuple = "hann") -> float:
@@ -261,22 +263,22 @@ def _alias(freq: float, fs: float) -> float:
     return abs(((freq + fs / 2) % fs) - fs / 2)
 
 
-def _tone_near(p: np.ndarray, f: np.ndarray, freq: float, lo_limit: int, half_lobe: int) -> tuple[float, float]:
+def _tone_near(
+    p: np.ndarray, f: np.ndarray, freq: float, lo_limit: int, half_lobe: int
+) -> tuple[float, float]:
     """Power and centroid frequency of the lobe whose peak is nearest ``freq``."""
     df = f[1] - f[0]
     i = int(np.clip(round(freq / df), lo_limit, p.size - 1))
     lo, hi = max(i - half_lobe, lo_limit), min(i + half_lobe + 1, p.size)
     peak = lo + int(np.argmax(p[lo:hi]))
     a, b = _lobe(p, peak, lo_limit=lo_limit)
-    seg = p[a:b + 1]
+    seg = p[a : b + 1]
     power = float(np.sum(seg) * df)
-    centroid = float(np.sum(seg * f[a:b + 1]) / np.sum(seg)) if power > 0 else float(f[peak])
+    centroid = float(np.sum(seg * f[a : b + 1]) / np.sum(seg)) if power > 0 else float(f[peak])
     return power, centroid
 
 
-def thd(
-    x: ArrayLike, fs: float = 1.0, n_harmonics: int = 6, *, aliased: bool = False
-) -> THDResult:
+def thd(x: ArrayLike, fs: float = 1.0, n_harmonics: int = 6, *, aliased: bool = False) -> THDResult:
     """Total harmonic distortion with MATLAB ``thd()`` semantics.
 
     Convention (MathWorks ``thd`` reference page): modified periodogram of the record length with a
@@ -303,7 +305,7 @@ def thd(
         raise ValueError(f"n_harmonics counts the fundamental and must be ≥ 2 (got {n_harmonics})")
     f, p = _kaiser_psd(a, fs, ("kaiser", MATLAB_KAISER_BETA))
     df = f[1] - f[0]
-    half = int(math.ceil(math.sqrt(1 + (MATLAB_KAISER_BETA / math.pi) ** 2)))
+    half = math.ceil(math.sqrt(1 + (MATLAB_KAISER_BETA / math.pi) ** 2))
     dc_end = _dc_lobe_end(p, half)
     dc_power = float(np.sum(p[: dc_end + 1]) * df)
     if dc_end + 1 >= p.size:
@@ -311,9 +313,9 @@ def thd(
     start = dc_end + 1
     peak = start + int(np.argmax(p[start:]))
     lo, hi = _lobe(p, peak, lo_limit=start)
-    seg = p[lo:hi + 1]
+    seg = p[lo : hi + 1]
     p1 = float(np.sum(seg) * df)
-    f1 = float(np.sum(seg * f[lo:hi + 1]) / np.sum(seg))
+    f1 = float(np.sum(seg * f[lo : hi + 1]) / np.sum(seg))
     freqs, powers = [f1], [p1]
     for h in range(2, n_harmonics + 1):
         fh = h * f1
@@ -336,8 +338,7 @@ def thd(
     )
     with np.errstate(divide="ignore"):
         dbc = 10 * math.log10(ratio) if ratio > 0 else -math.inf
-    return THDResult(dbc, 100 * math.sqrt(ratio), f1, np.array(freqs), np.array(powers), dc_power,
-                     convention)
+    return THDResult(dbc, 100 * math.sqrt(ratio), f1, np.array(freqs), np.array(powers), dc_power, convention)
 
 
 def thd_given(
@@ -414,8 +415,7 @@ def thd_given(
         f"{a.size}-sample record; % = 100·sqrt(distortion/P_1)"
     )
     dbc = 10 * math.log10(ratio) if 0 < ratio < math.inf else (-math.inf if ratio == 0 else math.inf)
-    return THDResult(dbc, 100 * math.sqrt(ratio), f1, np.array(freqs), np.array(powers), dc_power,
-                     convention)
+    return THDResult(dbc, 100 * math.sqrt(ratio), f1, np.array(freqs), np.array(powers), dc_power, convention)
 
 
 # ---------------------------------------------------------------------------- ripple

@@ -237,9 +237,7 @@ def simulate(
     if initial_state is not None:
         y = np.array(initial_state, dtype=float)
         if y.shape != (model.n_state,) or not np.all(np.isfinite(y)):
-            raise ConfigError(
-                f"initial_state must be {model.n_state} finite numbers (got shape {y.shape})"
-            )
+            raise ConfigError(f"initial_state must be {model.n_state} finite numbers (got shape {y.shape})")
     elif op is not None:
         y = _initial_state(config, model, op)
     else:
