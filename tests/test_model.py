@@ -138,3 +138,55 @@ def test_rigid_rotation_has_zero_deflection_and_tooth_ratio():
         assert np.abs(d_s).max() < 1e-12 * g.r_c * th_c.max()
         assert np.abs(d_r).max() < 1e-12 * g.r_c * th_c.max()
         assert np.abs(res[f"sun_mesh_deflection_{j}"]).max() < 1e-15
+
+
+def test_forces_are_the_gradient_of_the_mesh_potential():
+    """With stiffness and errors following the angles, M·ü = −∂V/∂q including the reaction of the
+    mesh geometry on the rotations (checked by central differences of the kernel's own energy)."""
+    from epicycle.config import SinusoidalError, Spall
+    from epicycle.model import KERNEL_SCALARS, evaluate_samples
+
+    cfg = make_config(
+        motor=FREE, generator=NO_GEN, controller={"enabled": False},
+        mesh={"damping_ratio": 0.0, "stiffness_model": "sinusoidal", "stiffness_variation": 0.3},
+        solver={"initial_state": "rest"},
+    )
+    defects = (SinusoidalError(planet=2, mesh="both", amplitude=3e-6, order=1.0, phase_deg=30.0),
+               Spall(gear="planet", planet=1, tooth=1, flank="both", depth=4e-6, width_deg=20.0),
+               Spall(gear="sun", tooth=2, depth=2e-6, width_deg=40.0))
+    cfg = cfg.model_copy(update={"defects": defects})
+    model = build_model(cfg)
+    M, _, _ = linear_matrices(cfg)
+    n = M.shape[0]
+    i_energy = 6 * model.n_planets + KERNEL_SCALARS.index("stored_energy")
+    rng = np.random.default_rng(3)
+    g = model.geometry
+    healthy = build_model(cfg.model_copy(update={"defects": defects[:1]}))  # without the spalls
+    cr = math.cos(g.alpha_ring)
+    # carrier angles at which tooth 1 of planet 1 is at its sun contact: c_1 + Z_p/2 ≡ 0
+    theta_hit = np.pi * np.array([1.0, 3.0, 5.0]) / (1 + cr * g.r_c / g.r_bp)
+    engaged = 0
+    for theta in (*theta_hit, *rng.uniform(0, 2 * np.pi, size=3)):
+        u = rng.normal(size=n) * 2e-6
+        u[0] = g.r_c * (theta + rng.normal() * 0.01)
+
+        def potential(q, m=model):
+            y = _state_from_u(m, q, np.zeros(n))
+            return evaluate_samples(np.zeros(1), y[None, :], m.params)[0, i_energy]
+
+        engaged += potential(u) != potential(u, healthy)
+
+        grad = np.empty(n)
+        for k in range(n):
+            h = 1e-9 if k else 1e-7
+            dq = np.zeros(n)
+            dq[k] = h
+            grad[k] = (potential(u + dq) - potential(u - dq)) / (2 * h)
+        dy = rhs(0.0, _state_from_u(model, u, np.zeros(n)), model.params)
+        cs, cr = math.cos(g.alpha_sun), math.cos(g.alpha_ring)
+        udd = np.empty(n)
+        udd[0] = dy[I_WC] * g.r_c
+        udd[1] = dy[I_VS] + (cs + cr) * udd[0]
+        udd[2:] = dy[I_XP + model.n_planets:I_XP + 2 * model.n_planets] - cr * udd[0]
+        np.testing.assert_allclose(M @ udd, -grad, rtol=1e-5, atol=1e-6 * np.abs(grad).max())
+    assert engaged >= 3  # the local defects were in mesh at the tested states

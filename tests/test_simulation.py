@@ -126,7 +126,7 @@ def test_no_free_energy(paper, paper_literal):
         (paper.with_overrides({"solver.initial_state": "operating_point"}), True),
         (paper_literal, False),
     ):
-        res = simulate(_with_error(cfg, 1e-5), 1.5, 5000)
+        res = simulate(_with_error(cfg, 1.8e-3 if consistent else 1e-5), 1.5, 5000)
         m = res.window(1.0)
         p_gen = np.mean(res["generator_voltage"][m] * res["generator_current"][m])
         p_shaft = np.mean(res["motor_torque"][m] * res["sun_speed"][m])

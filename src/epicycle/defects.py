@@ -85,18 +85,10 @@ def _window(d: float, width: float, rate: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def defect_errors(
-    table,
-    offset: int,
-    count: int,
-    planet: int,
-    ring: bool,
-    cycle: float,
-    rate: float,
-    gear_count: float,
-    planet_count: float,
-    planet_rate: float,
-) -> tuple[float, float]:
-    """Composite error ``e`` and ``ė`` that the defects add to one mesh.
+    table, offset: int, count: int, planet: int, ring: bool, cycle: float,
+    gear_count: float, planet_count: float,
+) -> tuple[float, float, float]:
+    """Composite error the defects add to one mesh, and its partial derivatives.
 
     Parameters
     ----------
@@ -106,15 +98,22 @@ def defect_errors(
         Planet index of the mesh, from 0.
     ring : bool
         The ring-planet mesh (else the sun-planet mesh).
-    cycle, rate : float
-        The mesh cycle used for distributed errors (periods) and its rate (Hz).
+    cycle : float
+        The mesh cycle used for distributed errors (periods).
     gear_count : float
-        Geometric tooth count of the sun (sun mesh) or ring (ring mesh) at this contact.
-    planet_count, planet_rate : float
-        ``c_n`` of the planet and its rate.
+        Geometric tooth count of the sun (sun mesh) or ring (ring mesh) at this contact; it moves
+        with ``cycle``.
+    planet_count : float
+        ``c_n`` of the planet.
+
+    Returns
+    -------
+    e, de/dcycle, de/dc_n : float
+        m, m per period, m per period. ``ė = de/dcycle·ṗ + de/dc_n·ċ_n``.
     """
     e = 0.0
-    e_dot = 0.0
+    d_cycle = 0.0
+    d_planet = 0.0
     mesh_code = MESH_RING if ring else MESH_SUN
     for i in range(count):
         b = offset + DEFECT_WIDTH * i
@@ -129,16 +128,18 @@ def defect_errors(
         if kind == SINUSOIDAL:
             arg = w * TWO_PI * cycle + c
             e += a * math.sin(arg)
-            e_dot += a * math.cos(arg) * w * TWO_PI * rate
+            d_cycle += a * math.cos(arg) * w * TWO_PI
             continue
         gear, z = int(table[b + 3]), table[b + 7]
         if gear == GEAR_PLANET:
             shift = 0.0 if ring else 0.5 * z
-            s, sd = _window(_wrap(planet_count + shift - c, z), w, planet_rate)
+            s, ds = _window(_wrap(planet_count + shift - c, z), w, 1.0)
+            d_planet += a * ds
         elif gear == GEAR_SUN:
-            s, sd = _window(_wrap(gear_count + c, z), w, rate)
+            s, ds = _window(_wrap(gear_count + c, z), w, 1.0)
+            d_cycle += a * ds
         else:
-            s, sd = _window(_wrap(gear_count - c, z), w, rate)
+            s, ds = _window(_wrap(gear_count - c, z), w, 1.0)
+            d_cycle += a * ds
         e += a * s
-        e_dot += a * sd
-    return e, e_dot
+    return e, d_cycle, d_planet

@@ -116,8 +116,8 @@ LEDGER = (
     "load_torque_work",  # external load torque × output speed
     "friction_loss",  # viscous friction on input and output shafts
     "mesh_damping_loss",  # Σ c·δ̇²
-    "transmission_error_work",  # Σ −f·ė, work done by the prescribed errors
-    "stiffness_variation_work",  # Σ ½·k̇·δ², parametric work of the varying stiffness
+    "transmission_error_work",  # Σ −f·ė of errors prescribed in time (0 when they follow the angles)
+    "stiffness_variation_work",  # Σ ½·k̇·δ² of stiffness prescribed in time (0 when it follows the angles)
     "ring_support_loss",  # ring support damping
 )
 N_LEDGER = len(LEDGER)
@@ -201,7 +201,8 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
     w_r = v_r / rbr
 
     # mesh cycles (periods) of planet 1's sun and ring meshes and their rates
-    if p[P_TIME_PHASE] > 0.5:
+    time_phase = p[P_TIME_PHASE] > 0.5
+    if time_phase:
         cyc_s = p[P_OMEGA_MESH] * t / TWO_PI
         rate_s = p[P_OMEGA_MESH] / TWO_PI
         cyc_r, rate_r = cyc_s, rate_s
@@ -230,6 +231,7 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
     for j in range(n):
         x_n = y[I_XP + j]
         v_n = y[I_XP + n + j]
+        fn_extra = 0.0  # reaction of the mesh geometry on the planet's rotation
         # geometric tooth counts at planet j's contacts (defects.py)
         psi = p[off_psi + j]
         th_n = (x_n - cr * rc * th_c) / rbp
@@ -240,32 +242,48 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
         rate_p = zp * (w_c - w_n) / TWO_PI
         # sun-planet mesh
         cyc = cyc_s - p[off_gs + j]
-        k, kd = stiffness(cyc, rate_s, p[P_KS], kmodel, kvar, kphase, p[P_DUTY_S], width)
-        e, ed = defect_errors(p, off_def, n_def, j, False, cyc, rate_s, count_s, count_p, rate_p)
+        k, dk = stiffness(cyc, 1.0, p[P_KS], kmodel, kvar, kphase, p[P_DUTY_S], width)
+        e, de_c, de_p = defect_errors(p, off_def, n_def, j, False, cyc, count_s, count_p)
+        ed = de_c * rate_s + de_p * rate_p
         d = x_s + x_n - e
         dd = v_s + v_n - ed
         fs, deff_s, fdmp, on = contact(d, dd, k, p[P_DS], flank, separation, backlash)
         if on:
             pw_damp += fdmp * dd
-            pw_te -= fs * ed
-            pw_par += 0.5 * kd * deff_s * deff_s
             elastic += 0.5 * k * deff_s * deff_s
+            if time_phase:  # prescribed in time: the excitation does work on the system
+                pw_te -= fs * ed
+                pw_par += 0.5 * dk * rate_s * deff_s * deff_s
+            else:  # V = ½k(φ)(bq − e(φ))²: reaction of the mesh geometry on the rotations
+                g_cyc = fs * de_c - 0.5 * dk * deff_s * deff_s
+                g_p = fs * de_p
+                f_s += g_cyc * zs / (TWO_PI * rbs)
+                f_c += (zp * g_p - zs * g_cyc) / (TWO_PI * rc)
+                fn_extra -= g_p * zp / (TWO_PI * rbp)
         if record:
             out[j] = d
             out[2 * n + j] = fs
             out[4 * n + j] = k
         # ring-planet mesh
         cyc = cyc_r + p[off_gr + j] + p[P_GAMMA_RS]
-        k, kd = stiffness(cyc, rate_r, p[P_KR], kmodel, kvar, kphase, p[P_DUTY_R], width)
-        e, ed = defect_errors(p, off_def, n_def, j, True, cyc, rate_r, count_r, count_p, rate_p)
+        k, dk = stiffness(cyc, 1.0, p[P_KR], kmodel, kvar, kphase, p[P_DUTY_R], width)
+        e, de_c, de_p = defect_errors(p, off_def, n_def, j, True, cyc, count_r, count_p)
+        ed = de_c * rate_r + de_p * rate_p
         d = x_r - x_n - e
         dd = v_r - v_n - ed
         fr, deff_r, fdmp, on = contact(d, dd, k, p[P_DR], flank, separation, backlash)
         if on:
             pw_damp += fdmp * dd
-            pw_te -= fr * ed
-            pw_par += 0.5 * kd * deff_r * deff_r
             elastic += 0.5 * k * deff_r * deff_r
+            if time_phase:
+                pw_te -= fr * ed
+                pw_par += 0.5 * dk * rate_r * deff_r * deff_r
+            else:
+                g_cyc = fr * de_c - 0.5 * dk * deff_r * deff_r
+                g_p = fr * de_p
+                f_c += (zr * g_cyc + zp * g_p) / (TWO_PI * rc)
+                f_r -= g_cyc * zr / (TWO_PI * rbr)
+                fn_extra -= g_p * zp / (TWO_PI * rbp)
         if record:
             out[n + j] = d
             out[3 * n + j] = fr
@@ -273,7 +291,7 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
         f_c += cs * fs + cr * fr
         f_s -= fs
         f_r -= fr
-        dy[I_XP + n + j] = (fr - fs) / mp  # physical planet acceleration; c_r·ü_c added below
+        dy[I_XP + n + j] = (fr - fs + fn_extra) / mp  # physical acceleration; c_r·ü_c added below
         ud_n = v_n - cr * ud_c
         kinetic_planets += 0.5 * mp * ud_n * ud_n
 
