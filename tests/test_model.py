@@ -162,20 +162,21 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
     rng = np.random.default_rng(3)
     g = model.geometry
     healthy = build_model(cfg.model_copy(update={"defects": defects[:1]}))  # without the spalls
-    cr = math.cos(g.alpha_ring)
-    # carrier angles at which tooth 1 of planet 1 is at its sun contact: c_1 + Z_p/2 ≡ 0
-    theta_hit = np.pi * np.array([1.0, 3.0, 5.0]) / (1 + cr * g.r_c / g.r_bp)
-    engaged = 0
-    for theta in (*theta_hit, *rng.uniform(0, 2 * np.pi, size=3)):
+    cs, cr = math.cos(g.alpha_sun), math.cos(g.alpha_ring)
+
+    def potential(q, m=model):
+        y = _state_from_u(m, q, np.zeros(n))
+        return evaluate_samples(np.zeros(1), y[None, :], m.params)[0, i_energy]
+
+    # carrier angles at which a spall is in mesh (found by scanning), plus random ones
+    u0 = rng.normal(size=n) * 2e-6
+    scan = np.linspace(0, 2 * np.pi, 721)
+    hits = [th for th in scan
+            if potential(np.r_[g.r_c * th, u0[1:]]) != potential(np.r_[g.r_c * th, u0[1:]], healthy)]
+    assert len(hits) > 10
+    for theta in (*rng.choice(hits, size=4, replace=False), *rng.uniform(0, 2 * np.pi, size=2)):
         u = rng.normal(size=n) * 2e-6
-        u[0] = g.r_c * (theta + rng.normal() * 0.01)
-
-        def potential(q, m=model):
-            y = _state_from_u(m, q, np.zeros(n))
-            return evaluate_samples(np.zeros(1), y[None, :], m.params)[0, i_energy]
-
-        engaged += potential(u) != potential(u, healthy)
-
+        u[0] = g.r_c * theta
         grad = np.empty(n)
         for k in range(n):
             h = 1e-9 if k else 1e-7
@@ -183,10 +184,8 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
             dq[k] = h
             grad[k] = (potential(u + dq) - potential(u - dq)) / (2 * h)
         dy = rhs(0.0, _state_from_u(model, u, np.zeros(n)), model.params)
-        cs, cr = math.cos(g.alpha_sun), math.cos(g.alpha_ring)
         udd = np.empty(n)
         udd[0] = dy[I_WC] * g.r_c
         udd[1] = dy[I_VS] + (cs + cr) * udd[0]
         udd[2:] = dy[I_XP + model.n_planets:I_XP + 2 * model.n_planets] - cr * udd[0]
         np.testing.assert_allclose(M @ udd, -grad, rtol=1e-5, atol=1e-6 * np.abs(grad).max())
-    assert engaged >= 3  # the local defects were in mesh at the tested states
