@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/epicycle demo
+	$(BIN)/epicycle reproduce paper --out out/paper
 
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -147,13 +147,17 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
     from epicycle.model import KERNEL_SCALARS, evaluate_samples
 
     cfg = make_config(
-        motor=FREE, generator=NO_GEN, controller={"enabled": False},
+        motor=FREE,
+        generator=NO_GEN,
+        controller={"enabled": False},
         mesh={"damping_ratio": 0.0, "stiffness_model": "sinusoidal", "stiffness_variation": 0.3},
         solver={"initial_state": "rest"},
     )
-    defects = (SinusoidalError(planet=2, mesh="both", amplitude=3e-6, order=1.0, phase_deg=30.0),
-               Spall(gear="planet", planet=1, tooth=1, flank="both", depth=4e-6, width_deg=20.0),
-               Spall(gear="sun", tooth=2, depth=2e-6, width_deg=40.0))
+    defects = (
+        SinusoidalError(planet=2, mesh="both", amplitude=3e-6, order=1.0, phase_deg=30.0),
+        Spall(gear="planet", planet=1, tooth=1, flank="both", depth=4e-6, width_deg=20.0),
+        Spall(gear="sun", tooth=2, depth=2e-6, width_deg=40.0),
+    )
     cfg = cfg.model_copy(update={"defects": defects})
     model = build_model(cfg)
     M, _, _ = linear_matrices(cfg)
@@ -171,8 +175,11 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
     # carrier angles at which a spall is in mesh (found by scanning), plus random ones
     u0 = rng.normal(size=n) * 2e-6
     scan = np.linspace(0, 2 * np.pi, 721)
-    hits = [th for th in scan
-            if potential(np.r_[g.r_c * th, u0[1:]]) != potential(np.r_[g.r_c * th, u0[1:]], healthy)]
+    hits = [
+        th
+        for th in scan
+        if potential(np.r_[g.r_c * th, u0[1:]]) != potential(np.r_[g.r_c * th, u0[1:]], healthy)
+    ]
     assert len(hits) > 10
     for theta in (*rng.choice(hits, size=4, replace=False), *rng.uniform(0, 2 * np.pi, size=2)):
         u = rng.normal(size=n) * 2e-6
@@ -187,5 +194,5 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
         udd = np.empty(n)
         udd[0] = dy[I_WC] * g.r_c
         udd[1] = dy[I_VS] + (cs + cr) * udd[0]
-        udd[2:] = dy[I_XP + model.n_planets:I_XP + 2 * model.n_planets] - cr * udd[0]
+        udd[2:] = dy[I_XP + model.n_planets : I_XP + 2 * model.n_planets] - cr * udd[0]
         np.testing.assert_allclose(M @ udd, -grad, rtol=1e-5, atol=1e-6 * np.abs(grad).max())

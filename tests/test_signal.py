@@ -78,8 +78,12 @@ def test_noise_leaves_the_estimate_close():
 
 def test_default_estimator_ceiling_is_sqrt5():
     t = np.arange(4000) / 4000.0
-    equal = sum(np.cos(2 * np.pi * 40 * h * t) for h in range(1, 7))
-    assert thd(equal, 4000.0).percent == pytest.approx(100 * math.sqrt(5), rel=1e-3)
+    # the fundamental is the largest tone; five harmonics just below it approach the ceiling
+    near = np.cos(2 * np.pi * 40 * t) + sum(0.999 * np.cos(2 * np.pi * 40 * h * t) for h in range(2, 7))
+    assert thd(near, 4000.0).percent == pytest.approx(99.9 * math.sqrt(5), rel=1e-4)
+    # a larger "harmonic" becomes the fundamental: the ceiling holds whatever the labels
+    swapped = 0.5 * np.cos(2 * np.pi * 40 * t) + np.cos(2 * np.pi * 80 * t)
+    assert thd(swapped, 4000.0).fundamental_hz == pytest.approx(80.0)
     rng = np.random.default_rng(2)
     for _ in range(20):
         amps = rng.uniform(0.01, 1.0, size=6)

@@ -250,46 +250,69 @@ def plot(
     out.print(f"wrote {out_path}")
 
 
-# ---------------------------------------------------------------------------- demo
-@app.command()
-def demo(fs: Annotated[float, typer.Option(help="sample rate, Hz")] = 10_000.0) -> None:
-    """Simulate the paper's rig healthy and with its planet-1 error, literal and consistent."""
-    from .report import WINDOWS, run_paper_cases
+# ---------------------------------------------------------------------------- reproduce
+reproduce_app = typer.Typer(no_args_is_help=True, help="Reproduce published experiments.")
+app.add_typer(reproduce_app, name="reproduce")
 
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        rows, results = run_paper_cases(fs)
-    lit_w, con_w = WINDOWS["paper-literal"][1], WINDOWS["paper"][1]
-    t = Table(
-        title="Founding paper, Table 2: case 1 no error | case 2 e1 = 0.0018 m on planet 1 "
-        f"(means over t ≥ {lit_w:g} s literal, t ≥ {con_w:g} s consistent)"
-    )
-    t.add_column("quantity")
+
+def _print_paper_table(rep) -> None:
+    t = Table(title="Founding paper, Table 2 — case 1: no error | case 2: e1 = 0.0018 m on planet 1")
+    t.add_column("figure")
     t.add_column("unit")
     for head in ("paper 1", "paper 2", "literal 1", "literal 2", "consistent 1", "consistent 2"):
         t.add_column(head, justify="right")
-    for r in rows:
-        t.add_row(r.name, r.unit, *(_fmt(v) for v in (*r.paper, *r.literal, *r.consistent)))
-    resid = [
-        results[k].energy.relative_residual
-        for k in (("paper-literal", 1), ("paper-literal", 2), ("paper", 1), ("paper", 2))
-    ]
-    t.add_row("energy residual / input", "—", "", "", *(f"{x:.2e}" for x in resid))
+    for r in rep.rows:
+        cells = [_fmt(r.paper[0]), _fmt(r.paper[1])]
+        for mode in ("literal", "consistent"):
+            for case in (1, 2):
+                cells.append(f"{_fmt(getattr(r, mode)[case - 1])} ({r.deviation(mode, case):+.1f}%)")
+        t.add_row(r.name, r.unit, *cells)
+    resid = [f"{rep.energy(m, c).relative_residual:.1e}" for m in ("paper-literal", "paper") for c in (1, 2)]
+    t.add_row("energy residual / input", "—", "", "", *resid)
     out.print(t)
-    shift = {
-        mode: max(abs(getattr(r, mode)[1] / getattr(r, mode)[0] - 1) for r in rows)
-        for mode in ("paper", "literal", "consistent")
-    }
+    out.print(f"statistic: {rep.statistic}")
+    out.print(f"THD convention: {rep.thd_convention}")
     out.print(
-        "literal = the paper's equations as printed (printed radii, no generator reaction torque; "
-        "NOT energy-consistent: the residual is energy its generator creates).\n"
-        "consistent = epicycle's model: base radii from the tooth counts, generator torque on the "
-        "carrier.\n"
-        f"Largest change of a mean from case 1 to case 2: paper {100 * shift['paper']:.1f} %, "
-        f"literal {100 * shift['literal']:.2f} %, consistent {100 * shift['consistent']:.2f} % — "
-        "the error leaves the load unchanged, so no consistent model lowers the mean motor current."
+        "literal = the paper's equations as printed (NOT energy-consistent: its residual is "
+        "energy the generator creates); consistent = epicycle's model. In brackets: deviation "
+        "from the paper."
     )
+
+
+@reproduce_app.command("paper")
+def reproduce_paper_cmd(
+    out_dir: Annotated[Path | None, typer.Option("--out", "-o", help="folder for report.md, figures")] = None,
+    fs: Annotated[float, typer.Option(help="sample rate of the runs, Hz")] = 10_000.0,
+    set_: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Table 2 and Figures 4–5 of the founding paper, literal and consistent, with a report."""
+    from .config import parse_override
+    from .report import reproduce_paper
+
+    sets = dict(parse_override(s) for s in set_ or [])
+    t0 = time.perf_counter()
+    status = None if as_json or not err.is_terminal else err.status("running the paper's cases")
+    if status:
+        status.start()
+    try:
+        rep = reproduce_paper(
+            fs=fs,
+            overrides=sets or None,
+            progress=(lambda s: status.update(f"running {s}")) if status else None,
+        )
+    finally:
+        if status:
+            status.stop()
+    paths = rep.save(out_dir) if out_dir is not None else {}
+    if as_json:
+        data = rep.as_dict()
+        data["files"] = {k: str(v) for k, v in paths.items()}
+        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+        return
+    _print_paper_table(rep)
+    if paths:
+        out.print(f"wrote {paths['report']} with {len(paths) - 2} figures and {paths['json'].name}")
     out.print(f"({time.perf_counter() - t0:.1f} s)")
 
 

@@ -85,8 +85,14 @@ def _window(d: float, width: float, rate: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def defect_errors(
-    table, offset: int, count: int, planet: int, ring: bool, cycle: float,
-    gear_count: float, planet_count: float,
+    table,
+    offset: int,
+    count: int,
+    planet: int,
+    ring: bool,
+    cycle: float,
+    gear_count: float,
+    planet_count: float,
 ) -> tuple[float, float, float]:
     """Composite error the defects add to one mesh, and its partial derivatives.
 

@@ -94,8 +94,10 @@ def paper_figure(rep, machine: str, title: str, path: str | Path) -> Path:
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex="col")
     for col, mode in enumerate(("paper-literal", "paper")):
         start = TABLE_RUNS[mode][1]
-        for case, style in ((1, dict(color="C0", lw=1.0, label="case 1: no error")),
-                            (2, dict(color="C3", lw=0.8, label="case 2: e1 = 0.0018"))):
+        for case, style in (
+            (1, dict(color="C0", lw=1.0, label="case 1: no error")),
+            (2, dict(color="C3", lw=0.8, label="case 2: e1 = 0.0018")),
+        ):
             res = rep.table_runs[mode, case]
             t, m = _steady_tail(res, start, 0.25)
             axes[0, col].plot(t, res[f"{machine}_current"][m], **style)
@@ -133,8 +135,14 @@ def spectra_figure(rep, path: str | Path, harmonics: int = 4) -> Path:
         for i, (label, res) in enumerate(rep.claim_runs.items()):
             f, a = amplitude_spectrum(res[sig][res.window(start)], res.fs)
             keep = f <= fmax
-            ax.semilogy(f[keep], np.maximum(a[keep], 1e-12), lw=0.7, color=f"C{i}", label=label,
-                        alpha=0.9 if label == "healthy" else 0.75)
+            ax.semilogy(
+                f[keep],
+                np.maximum(a[keep], 1e-12),
+                lw=0.7,
+                color=f"C{i}",
+                label=label,
+                alpha=0.9 if label == "healthy" else 0.75,
+            )
         for h in range(1, harmonics + 1):
             ax.axvline(h * rep.frequencies["mesh"], color="0.6", lw=0.5, ls=":")
         ax.set_ylabel(f"{sig.replace('_', ' ')} amplitude (A)")

@@ -62,10 +62,15 @@ class Row:
 
     def as_dict(self) -> dict[str, Any]:
         return {
-            "key": self.key, "name": self.name, "unit": self.unit,
-            "paper_case1": self.paper[0], "paper_case2": self.paper[1],
-            "literal_case1": self.literal[0], "literal_case2": self.literal[1],
-            "consistent_case1": self.consistent[0], "consistent_case2": self.consistent[1],
+            "key": self.key,
+            "name": self.name,
+            "unit": self.unit,
+            "paper_case1": self.paper[0],
+            "paper_case2": self.paper[1],
+            "literal_case1": self.literal[0],
+            "literal_case2": self.literal[1],
+            "consistent_case1": self.consistent[0],
+            "consistent_case2": self.consistent[1],
             "literal_deviation_pct": [self.deviation("literal", c) for c in (1, 2)],
             "consistent_deviation_pct": [self.deviation("consistent", c) for c in (1, 2)],
         }
@@ -96,9 +101,15 @@ class Indicator:
         return "unchanged"
 
     def as_dict(self) -> dict[str, Any]:
-        return {"signal": self.signal, "indicator": self.indicator, "defect": self.defect,
-                "healthy": self.healthy, "defect_value": self.defective, "ratio": self.ratio,
-                "direction": self.direction}
+        return {
+            "signal": self.signal,
+            "indicator": self.indicator,
+            "defect": self.defect,
+            "healthy": self.healthy,
+            "defect_value": self.defective,
+            "ratio": self.ratio,
+            "direction": self.direction,
+        }
 
 
 def _with(cfg, defects=(), overrides=None):
@@ -118,17 +129,22 @@ def defect_models(cfg) -> dict[str, tuple[str, Any]]:
 
     err = _paper_error(cfg)
     small = SinusoidalError(planet=1, mesh="both", amplitude=PAPER_ERROR * 1e-3)
-    spall = Spall(gear="planet", planet=1, tooth=1, flank="both", depth=20e-6, width_deg=10.0)
+    spall = Spall(gear="planet", planet=1, tooth=1, flank="sun", depth=20e-6, width_deg=10.0)
     return {
-        "sinusoidal 1.8 mm": ("the paper's e1 = 0.0018 read as metres, both meshes of planet 1",
-                              _with(cfg, [err])),
+        "sinusoidal 1.8 mm": (
+            "the paper's e1 = 0.0018 read as metres, both meshes of planet 1",
+            _with(cfg, [err]),
+        ),
         "sinusoidal 1.8 µm": ("e1 read as 1.8 µm, both meshes of planet 1", _with(cfg, [small])),
         "sinusoidal 1.8 mm + separation": (
             "the paper's error with tooth separation (no tensile mesh force)",
-            _with(cfg, [err], {"mesh.tooth_separation": True})),
+            _with(cfg, [err], {"mesh.tooth_separation": True}),
+        ),
         "planet spall 20 µm": (
-            "a local spall, 20 µm deep over 10° on tooth 1 of planet 1, both flanks",
-            _with(cfg, [spall])),
+            "a local spall, 20 µm deep over 10° on tooth 1 of planet 1, on the flank that meshes "
+            "with the sun (one contact per planet revolution relative to the carrier)",
+            _with(cfg, [spall]),
+        ),
     }
 
 
@@ -208,8 +224,7 @@ class PaperReproduction:
         return {
             "motor_electrical": float(np.mean(res["motor_voltage"][m] * res["motor_current"][m])),
             "motor_shaft": float(np.mean(res["motor_torque"][m] * res["sun_speed"][m])),
-            "generator_electrical": float(
-                np.mean(res["generator_voltage"][m] * res["generator_current"][m])),
+            "generator_electrical": float(np.mean(res["generator_voltage"][m] * res["generator_current"][m])),
         }
 
     def as_dict(self) -> dict[str, Any]:
@@ -217,9 +232,13 @@ class PaperReproduction:
             "rows": [r.as_dict() for r in self.rows],
             "statistic": self.statistic,
             "thd_convention": self.thd_convention,
-            "energy": {f"{mode}_case{case}": {**self.energy(mode, case).as_dict(),
-                                              "mean_power_w": self.mean_power(mode, case)}
-                       for (mode, case) in self.table_runs},
+            "energy": {
+                f"{mode}_case{case}": {
+                    **self.energy(mode, case).as_dict(),
+                    "mean_power_w": self.mean_power(mode, case),
+                }
+                for (mode, case) in self.table_runs
+            },
             "indicators": [i.as_dict() for i in self.indicators],
             "defect_models": self.claim_descriptions,
             "frequencies_hz": self.frequencies,
@@ -236,8 +255,9 @@ class PaperReproduction:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = self.plot(out)
-        paths["json"] = atomic_write(out / "table.json",
-                                     lambda tmp: tmp.write_text(json.dumps(self.as_dict(), indent=2)))
+        paths["json"] = atomic_write(
+            out / "table.json", lambda tmp: tmp.write_text(json.dumps(self.as_dict(), indent=2))
+        )
         text = self.to_markdown(figures={k: p.name for k, p in paths.items() if k != "json"})
         paths["report"] = atomic_write(out / "report.md", lambda tmp: tmp.write_text(text, "utf-8"))
         return paths
@@ -247,8 +267,7 @@ class PaperReproduction:
         from .plotting import paper_figure, spectra_figure
 
         paths = {}
-        for key, machine, title in (("figure4", "motor", "Figure 4"),
-                                    ("figure5", "generator", "Figure 5")):
+        for key, machine, title in (("figure4", "motor", "Figure 4"), ("figure5", "generator", "Figure 5")):
             paths[key] = paper_figure(self, machine, title, out_dir / f"{key}_{machine}.png")
         paths["spectra"] = spectra_figure(self, out_dir / "current_spectra.png")
         return paths
@@ -280,9 +299,13 @@ def reproduce_paper(
     from .kinematics import fault_frequencies
     from .simulation import simulate
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings():  # the paper preset's geometry warnings are in the report
         warnings.simplefilter("ignore", GeometryWarning)
-        base = {name: load_preset(name, overrides) for name in TABLE_RUNS}
+        return _reproduce(fs, overrides, progress, load_preset, fault_frequencies, simulate)
+
+
+def _reproduce(fs, overrides, progress, load_preset, fault_frequencies, simulate) -> PaperReproduction:
+    base = {name: load_preset(name, overrides) for name in TABLE_RUNS}
     runs = {}
     for mode, (duration, _) in TABLE_RUNS.items():
         for case in (1, 2):
@@ -292,8 +315,10 @@ def reproduce_paper(
             runs[mode, case] = simulate(cfg, duration, fs)
     rows = []
     for key, (name, unit, p1, p2) in PAPER_TABLE2.items():
-        vals = {mode: tuple(_table_value(runs[mode, c], key, TABLE_RUNS[mode][1]) for c in (1, 2))
-                for mode in TABLE_RUNS}
+        vals = {
+            mode: tuple(_table_value(runs[mode, c], key, TABLE_RUNS[mode][1]) for c in (1, 2))
+            for mode in TABLE_RUNS
+        }
         rows.append(Row(key, name, unit, (p1, p2), vals["paper-literal"], vals["paper"]))
 
     consistent = base["paper"].with_overrides({"solver.initial_state": "operating_point"})
@@ -317,8 +342,13 @@ def reproduce_paper(
             for name, value in table.items():
                 indicators.append(Indicator(sig, name, label, ref[sig][name], value))
     rep = PaperReproduction(
-        rows=rows, table_runs=runs, claim_runs=claim_runs, claim_descriptions=descriptions,
-        indicators=indicators, frequencies=freqs, fs=fs,
+        rows=rows,
+        table_runs=runs,
+        claim_runs=claim_runs,
+        claim_descriptions=descriptions,
+        indicators=indicators,
+        frequencies=freqs,
+        fs=fs,
         configs={**base, "consistent defect models": consistent},
     )
     rep.arithmetic = _arithmetic(rep)
@@ -346,23 +376,22 @@ def _arithmetic(rep: PaperReproduction) -> dict[str, Any]:
         "implied_armature_resistance": [
             (t2["motor_voltage"][c] - k_b * t2["sun_speed"][c]) / t2["motor_current"][c] for c in (0, 1)
         ],
-        "implied_load_resistance": [t2["generator_voltage"][c] / t2["generator_current"][c]
-                                    for c in (0, 1)],
-        "implied_generator_constant": [t2["generator_voltage"][c] / t2["carrier_speed"][c]
-                                       for c in (0, 1)],
+        "implied_load_resistance": [t2["generator_voltage"][c] / t2["generator_current"][c] for c in (0, 1)],
+        "implied_generator_constant": [t2["generator_voltage"][c] / t2["carrier_speed"][c] for c in (0, 1)],
         "torque_constant_check": [lit.motor.torque_constant * t2["motor_current"][c] for c in (0, 1)],
         "paper_power": {
             "motor_electrical": [t2["motor_voltage"][c] * t2["motor_current"][c] for c in (0, 1)],
             "motor_shaft": [t2["motor_torque"][c] * t2["sun_speed"][c] for c in (0, 1)],
-            "generator_electrical": [t2["generator_voltage"][c] * t2["generator_current"][c]
-                                     for c in (0, 1)],
+            "generator_electrical": [t2["generator_voltage"][c] * t2["generator_current"][c] for c in (0, 1)],
             "printed_load": [PAPER_LOAD_TORQUE * t2["carrier_speed"][c] for c in (0, 1)],
         },
-        "load_torque_for_table_torque": [t2["motor_torque"][c] * derive_geometry(gs, literal=True).ratio
-                                         for c in (0, 1)],
+        "load_torque_for_table_torque": [
+            t2["motor_torque"][c] * derive_geometry(gs, literal=True).ratio for c in (0, 1)
+        ],
         "thd_ceiling_pct": 100 * math.sqrt(N_TONES - 1),
-        "paper_thd_power_ratio": {k: [(t2[k][c] / 100) ** 2 for c in (0, 1)]
-                                  for k in ("motor_current_thd", "generator_current_thd")},
+        "paper_thd_power_ratio": {
+            k: [(t2[k][c] / 100) ** 2 for c in (0, 1)] for k in ("motor_current_thd", "generator_current_thd")
+        },
         "printed_load_resistance": PAPER_LOAD_RESISTANCE,
         "printed_load_torque": PAPER_LOAD_TORQUE,
     }
@@ -371,11 +400,15 @@ def _arithmetic(rep: PaperReproduction) -> dict[str, Any]:
     res = rep.table_runs["paper-literal", 1]
     x = res["motor_current"][res.window(TABLE_RUNS["paper-literal"][1])]
     out["other_thd_conventions_literal_case1_motor_current"] = {
-        "given 50 Hz fundamental, harmonics 2–6": thd_given(x, res.fs, 50.0).percent,
-        "given 50 Hz fundamental, total RMS minus fundamental": thd_given(
-            x, res.fs, 50.0, method="rms").percent,
+        "given 50 Hz fundamental (Hann window), harmonics 2–6": thd_given(
+            x, res.fs, 50.0, window="hann"
+        ).percent,
+        "given 50 Hz fundamental (Hann window), total RMS minus fundamental": thd_given(
+            x, res.fs, 50.0, method="rms", window="hann"
+        ).percent,
         "mesh-frequency fundamental, RMS with DC counted": thd_given(
-            x, res.fs, _literal_mesh_hz(rep), method="rms", dc="include").percent,
+            x, res.fs, _literal_mesh_hz(rep), method="rms", dc="include"
+        ).percent,
     }
     return out
 

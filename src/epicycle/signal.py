@@ -132,6 +132,10 @@ def amplitude_at(
     (2.0, 0.5)
     """
     f, p = psd(x, fs, window=window, scaling="density")
+    return _line_amplitude(f, p, freq, search_bins)
+
+
+def _line_amplitude(f: np.ndarray, p: np.ndarray, freq: float, search_bins: int) -> float:
     df = f[1] - f[0]
     i = int(np.argmin(np.abs(f - freq)))
     lo, hi = max(i - search_bins, 1), min(i + search_bins + 1, f.size)
@@ -203,9 +207,10 @@ def sideband_family(
     harm = np.asarray(harmonics, dtype=int)
     freqs = harm[:, None] * carrier_hz + orders[None, :] * spacing_hz
     amps = np.full(freqs.shape, np.nan)
+    f, p = psd(x, fs, window=window, scaling="density")
     for idx, fr in np.ndenumerate(freqs):
         if 0 < fr < fs / 2:
-            amps[idx] = amplitude_at(x, fs, float(fr), window=window, search_bins=0)
+            amps[idx] = _line_amplitude(f, p, float(fr), 0)
     return SidebandFamily(carrier_hz, spacing_hz, harm, orders, freqs, amps)
 
 
