@@ -250,6 +250,105 @@ def plot(
     out.print(f"wrote {out_path}")
 
 
+# ---------------------------------------------------------------------------- modes
+def _speed_range(text: str) -> tuple[float, float]:
+    from .errors import ConfigError
+
+    try:
+        lo, hi = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise ConfigError(f"--speed-range {text!r}: expected A:B in rpm, e.g. 0:1500") from None
+    if not (0 <= lo < hi) or not all(map(__import__("math").isfinite, (lo, hi))):
+        raise ConfigError(f"--speed-range {text!r}: needs 0 ≤ A < B")
+    return lo, hi
+
+
+@app.command("modes")
+def modes_cmd(
+    config: ConfigArg = None,
+    preset: PresetOpt = None,
+    set_: SetOpt = None,
+    campbell: Annotated[bool, typer.Option("--campbell", help="resonance map over --speed-range")] = False,
+    speed_range: Annotated[str, typer.Option(help="input speed range A:B, rpm")] = "",
+    harmonics: Annotated[int, typer.Option(help="mesh harmonics in the resonance map")] = 6,
+    sensitivity: Annotated[bool, typer.Option("--sensitivity", help="df/dp of every mode")] = False,
+    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Campbell diagram PNG")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Natural frequencies and modes (linearised, mean mesh stiffness); resonance map; sensitivities."""
+    from .errors import ConfigError
+    from .modal import modes
+
+    cfg = _load(config, preset, set_)
+    res = modes(cfg)
+    data = res.as_dict()
+    camp = None
+    if campbell:
+        if not speed_range:
+            raise ConfigError("--campbell needs --speed-range A:B (rpm of the input member)")
+        if harmonics < 1:
+            raise ConfigError(f"--harmonics must be ≥ 1 (got {harmonics})")
+        camp = res.campbell(_speed_range(speed_range), harmonics)
+        data["campbell"] = camp.as_dict()
+        if out_path is not None:
+            camp.plot(out_path)
+    sens = res.sensitivity() if sensitivity else None
+    if sens is not None:
+        data["sensitivity"] = sens.as_dict(res.frequencies_hz)
+    if as_json:
+        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+        return
+    t = Table(title=f"{cfg.name or 'configuration'}: natural frequencies (mean mesh stiffness)")
+    for col in ("mode", "f (Hz)", "type", "mult.", "damped f (Hz)", "ζ", "largest strain energy"):
+        t.add_column(col, justify="left" if col in ("type", "largest strain energy") else "right")
+    for m in res.groups():
+        top = sorted(m.strain_energy.items(), key=lambda kv: -kv[1])[:2]
+        energy = ", ".join(f"{k} {100 * v:.0f} %" for k, v in top if v > 1e-9) or "—"
+        zeta = "—" if m.damping_ratio != m.damping_ratio else _fmt(m.damping_ratio, 3)
+        t.add_row(
+            str(m.group + 1),
+            _fmt(m.frequency_hz),
+            m.type,
+            str(m.multiplicity),
+            _fmt(m.damped_frequency_hz),
+            zeta,
+            energy,
+        )
+    out.print(t)
+    if sens is not None:
+        st = Table(title="relative sensitivity (p/f)·df/dp of each mode group")
+        st.add_column("parameter")
+        groups = [m for m in res.groups() if m.type != "rigid body"]
+        for m in groups:
+            st.add_column(f"{_fmt(m.frequency_hz, 4)} Hz", justify="right")
+        rel = {k: sens.relative(k, res.frequencies_hz) for k in sens.parameters}
+        for name, values in rel.items():
+            cells = []
+            for g in groups:
+                members = [m.index for m in res.modes if m.group == g.group]
+                cells.append(" / ".join(f"{values[i]:+.3f}" for i in members))
+            st.add_row(name, *cells)
+        out.print(st)
+    if camp is not None:
+        ct = Table(
+            title=f"resonance crossings {camp.speeds_rpm[0]:g}–{camp.speeds_rpm[-1]:g} rpm "
+            f"(harmonics reaching rotational modes: {camp.rotational_harmonics})"
+        )
+        for col in ("speed (rpm)", "harmonic", "mode f (Hz)", "type", "excited"):
+            ct.add_column(col)
+        for c in camp.crossings:
+            ct.add_row(
+                f"{c['speed_rpm']:.5g}",
+                str(c["harmonic"]),
+                _fmt(c["frequency_hz"]),
+                c["type"],
+                "yes" if c["excited"] else "no (phasing)",
+            )
+        out.print(ct)
+        if out_path is not None:
+            out.print(f"wrote {out_path}")
+
+
 # ---------------------------------------------------------------------------- reproduce
 reproduce_app = typer.Typer(no_args_is_help=True, help="Reproduce published experiments.")
 app.add_typer(reproduce_app, name="reproduce")

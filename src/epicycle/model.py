@@ -588,6 +588,44 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     return Model(p, n, g, literal, ring_free, drive_carrier, f_mesh, (mc, ms, mp, mr))
 
 
+def mesh_rows(n: int, cs: float, cr: float, ring_free: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficient rows b of the mesh deflections, ``δ = b·q − e``, in ``q = [u_c, u_s, u_1 … u_N (, u_r)]``.
+
+    ``δ_sn = u_s + u_n − c_s·u_c`` and ``δ_rn = u_r − u_n − c_r·u_c`` (physics-notes §2).
+
+    Returns
+    -------
+    B_sun, B_ring : ndarray, shape (n, size)
+    """
+    size = n + 2 + (1 if ring_free else 0)
+    b_sun = np.zeros((n, size))
+    b_ring = np.zeros((n, size))
+    for j in range(n):
+        b_sun[j, 0], b_sun[j, 1], b_sun[j, 2 + j] = -cs, 1.0, 1.0
+        b_ring[j, 0], b_ring[j, 2 + j] = -cr, -1.0
+        if ring_free:
+            b_ring[j, -1] = 1.0
+    return b_sun, b_ring
+
+
+def assemble(b_sun: np.ndarray, b_ring: np.ndarray, k_sun, k_ring, ring_term: float = 0.0) -> np.ndarray:
+    """``Σ k·bᵀb`` over the meshes (per-mesh values allowed) plus a ring-support term on u_r.
+
+    Examples
+    --------
+    >>> b_s, b_r = mesh_rows(3, 1.0, 1.0, False)
+    >>> K = assemble(b_s, b_r, 7.0, 11.0)
+    >>> float(K[0, 0]), float(K[1, 1]), float(K[2, 2])   # c²·Σ(k_s + k_r), Σ k_s, k_s + k_r
+    (54.0, 21.0, 18.0)
+    """
+    k_s = np.broadcast_to(np.asarray(k_sun, dtype=float), (b_sun.shape[0],))
+    k_r = np.broadcast_to(np.asarray(k_ring, dtype=float), (b_ring.shape[0],))
+    out = b_sun.T @ (k_s[:, None] * b_sun) + b_ring.T @ (k_r[:, None] * b_ring)
+    if ring_term:
+        out[-1, -1] += ring_term
+    return out
+
+
 def linear_matrices(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mass, mean-stiffness and damping matrices of the mechanical model in translational coordinates.
 
@@ -616,27 +654,12 @@ def linear_matrices(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m = build_model(config)
     p = m.params
     n = m.n_planets
-    size = n + 2 + (1 if m.ring_free else 0)
-    mass = np.zeros(size)
+    b_s, b_r = mesh_rows(n, p[P_CS], p[P_CR], m.ring_free)
+    mass = np.zeros(b_s.shape[1])
     mass[0], mass[1], mass[2 : 2 + n] = p[P_MC], p[P_MS], p[P_MP]
     if m.ring_free:
         mass[-1] = p[P_MR]
-    cs, cr = p[P_CS], p[P_CR]
-
-    def assemble(ks: float, kr: float, ring_support: float) -> np.ndarray:
-        a = np.zeros((size, size))
-        for j in range(n):
-            b_s = np.zeros(size)  # δ_sn = u_s + u_n − c_s·u_c
-            b_s[0], b_s[1], b_s[2 + j] = -cs, 1.0, 1.0
-            b_r = np.zeros(size)  # δ_rn = u_r − u_n − c_r·u_c
-            b_r[0], b_r[2 + j] = -cr, -1.0
-            if m.ring_free:
-                b_r[-1] = 1.0
-            a += ks * np.outer(b_s, b_s) + kr * np.outer(b_r, b_r)
-        if m.ring_free:
-            a[-1, -1] += ring_support / p[P_RBR] ** 2
-        return a
-
-    K = assemble(p[P_KS], p[P_KR], p[P_RING_K])
-    C = assemble(p[P_DS], p[P_DR], p[P_RING_C])
+    rbr2 = p[P_RBR] ** 2
+    K = assemble(b_s, b_r, p[P_KS], p[P_KR], p[P_RING_K] / rbr2 if m.ring_free else 0.0)
+    C = assemble(b_s, b_r, p[P_DS], p[P_DR], p[P_RING_C] / rbr2 if m.ring_free else 0.0)
     return np.diag(mass), K, C

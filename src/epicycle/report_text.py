@@ -359,8 +359,7 @@ def render(rep, figures: dict[str, str]) -> str:
     if figures:
         parts += ["## Figures", ""]
         captions = {
-            "figure4": "Figure 4 — motor current and voltage, with and without error "
-            "(literal | consistent)",
+            "figure4": "Figure 4 — motor current and voltage, with and without error (literal | consistent)",
             "figure5": "Figure 5 — generator current and voltage, with and without error "
             "(literal | consistent)",
             "spectra": "Current spectra, healthy vs defect models (consistent model)",
