@@ -143,8 +143,8 @@ def test_rigid_rotation_has_zero_deflection_and_tooth_ratio():
 def test_forces_are_the_gradient_of_the_mesh_potential():
     """With stiffness and errors following the angles, M·ü = −∂V/∂q including the reaction of the
     mesh geometry on the rotations (checked by central differences of the kernel's own energy)."""
-    from epicycle.config import SinusoidalError, Spall
-    from epicycle.model import KERNEL_SCALARS, evaluate_samples
+    from epicycle.config import ChippedTooth, Crack, SinusoidalError, Spall
+    from epicycle.model import KERNEL_SCALARS, PER_PLANET, evaluate_samples
 
     cfg = make_config(
         motor=FREE,
@@ -162,7 +162,7 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
     model = build_model(cfg)
     M, _, _ = linear_matrices(cfg)
     n = M.shape[0]
-    i_energy = 6 * model.n_planets + KERNEL_SCALARS.index("stored_energy")
+    i_energy = len(PER_PLANET) * model.n_planets + KERNEL_SCALARS.index("stored_energy")
     rng = np.random.default_rng(3)
     g = model.geometry
     healthy = build_model(cfg.model_copy(update={"defects": defects[:1]}))  # without the spalls

@@ -255,19 +255,35 @@ class SinusoidalError(_Section):
         return abs(self.amplitude)
 
 
-class Spall(_Section):
-    """A local loss of material (spall or pit) on one tooth: a raised-cosine rise of the composite
-    error of depth ``depth`` over ``width_deg`` of the gear's rotation while the tooth is in mesh
-    (see :mod:`epicycle.defects`). On a planet, ``flank`` says which mesh sees it: the sun and the
-    ring mesh a planet tooth on opposite flanks."""
+class _ToothDefect(_Section):
+    """Placement of a local defect on one tooth of the sun, a planet or the ring.
 
-    kind: Literal["spall"] = "spall"
+    On a planet, ``flank`` says which mesh sees it: the sun and the ring mesh a planet tooth on
+    opposite flanks. A sun or ring defect meets every planet."""
+
     gear: Literal["sun", "planet", "ring"]
     planet: Annotated[int, Field(ge=1)] | None = Field(default=None, description="gear = planet")
     tooth: Annotated[int, Field(ge=1)] = Field(default=1, description="tooth number, from 1")
     flank: Literal["sun", "ring", "both"] = Field(
         default="sun", description="planet: the flank meshing with the sun, the ring, or both"
     )
+
+    @model_validator(mode="after")
+    def _placement(self):
+        if self.gear == "planet" and self.planet is None:
+            raise ValueError(f"a planet {self.kind} needs planet = 1…N")
+        if self.gear != "planet" and self.planet is not None:
+            raise ValueError(f"a {self.gear} {self.kind} meets every planet: leave planet unset")
+        if self.gear != "planet" and self.flank not in ("sun", None):
+            raise ValueError("flank applies to planet defects only")
+        return self
+
+
+class Spall(_ToothDefect):
+    """A spall or pit: a raised-cosine rise of the composite error of depth ``depth`` over
+    ``width_deg`` of the gear's rotation while the tooth is in mesh (see :mod:`epicycle.defects`)."""
+
+    kind: Literal["spall"] = "spall"
     depth: Positive = Field(description="material depth along the line of action, m")
     width_deg: Positive = Field(default=10.0, description="angular width on the gear, degrees")
 
@@ -276,18 +292,78 @@ class Spall(_Section):
         """Magnitude of the composite error it adds, m."""
         return self.depth
 
+
+class Crack(_ToothDefect):
+    """A root crack: the mesh stiffness drops by ``stiffness_loss`` (raised-cosine window) while the
+    cracked tooth is in mesh. A planet crack weakens the tooth on both flanks by default."""
+
+    kind: Literal["crack"] = "crack"
+    flank: Literal["sun", "ring", "both"] | None = Field(
+        default=None, description="planet: default both flanks (the whole tooth is weaker)"
+    )
+    stiffness_loss: Annotated[float, Field(gt=0, lt=1)] = Field(
+        description="fraction of the mesh stiffness lost at the peak of the engagement"
+    )
+    width_deg: Positive | None = Field(
+        default=None, description="engagement width, degrees; default the contact ratio's duration"
+    )
+
+    @property
+    def size(self) -> float:
+        return self.stiffness_loss
+
+
+class ChippedTooth(_ToothDefect):
+    """A chipped or missing tooth: both a composite-error rise ``depth`` and a stiffness loss
+    ``stiffness_loss`` while the tooth is in mesh (a missing tooth: depth of several static
+    deflections and a loss near the single-pair share of the mesh stiffness)."""
+
+    kind: Literal["chipped"] = "chipped"
+    depth: Positive = Field(description="m")
+    stiffness_loss: Annotated[float, Field(gt=0, lt=1)]
+    width_deg: Positive = Field(default=10.0, description="angular width on the gear, degrees")
+
+    @property
+    def size(self) -> float:
+        return self.depth
+
+
+class Profile(_Section):
+    """A measured composite-error profile read from a CSV or Parquet file.
+
+    ``domain = "angle"``: the error over one revolution of ``gear`` relative to its mesh contact,
+    column ``x_column`` in degrees from tooth 1 (periodic), placed like a tooth defect.
+    ``domain = "time"``: the error over time (s) on the meshes ``mesh`` of ``planet``, held at the
+    ends of the record. Values are multiplied by ``scale`` (e.g. 1e-6 for µm)."""
+
+    kind: Literal["profile"] = "profile"
+    file: str
+    domain: Literal["angle", "time"] = "angle"
+    x_column: str = "angle_deg"
+    value_column: str = "error"
+    scale: Positive = 1.0
+    gear: Literal["sun", "planet", "ring"] = "planet"
+    planet: Annotated[int, Field(ge=1)] | None = None
+    flank: Literal["sun", "ring", "both"] = "sun"
+    mesh: Literal["sun", "ring", "both"] = Field(default="both", description="domain = 'time'")
+
+    @property
+    def size(self) -> float:
+        return 1e-6  # characteristic scale for tolerances; the amplitude is in the file
+
     @model_validator(mode="after")
-    def _placement(self) -> Spall:
-        if self.gear == "planet" and self.planet is None:
-            raise ValueError("a planet spall needs planet = 1…N")
-        if self.gear != "planet" and self.planet is not None:
-            raise ValueError(f"a {self.gear} spall meets every planet: leave planet unset")
-        if self.gear != "planet" and self.flank != "sun":
-            raise ValueError("flank applies to planet spalls only")
+    def _placement(self) -> Profile:
+        if self.domain == "time" and self.planet is None:
+            raise ValueError("a time-domain profile needs planet = 1…N (its meshes carry it)")
+        if self.domain == "angle":
+            if self.gear == "planet" and self.planet is None:
+                raise ValueError("a planet profile needs planet = 1…N")
+            if self.gear != "planet" and self.planet is not None:
+                raise ValueError(f"a {self.gear} profile meets every planet: leave planet unset")
         return self
 
 
-Defect = Annotated[SinusoidalError | Spall, Field(discriminator="kind")]
+Defect = Annotated[SinusoidalError | Spall | Crack | ChippedTooth | Profile, Field(discriminator="kind")]
 
 
 class ModelConfig(_Section):
@@ -464,11 +540,13 @@ def _load_dict(text: str, source: str, base_dir: Path | None, depth: int = 0) ->
         if not isinstance(parent, str) or depth > 8:
             raise ConfigError(f"{source}: extends must name a preset (got {parent!r})")
         data = _deep_merge(_load_dict(_preset_text(parent), parent, None, depth + 1), data)
-    motor = data.get("motor")
-    if base_dir is not None and isinstance(motor, dict) and isinstance(motor.get("torque_file"), str):
-        path = Path(motor["torque_file"])
-        if not path.is_absolute():
-            motor["torque_file"] = str((base_dir / path).resolve())
+    if base_dir is not None:  # data files named in a config resolve against its folder
+        motor = data.get("motor")
+        targets = [(motor, "torque_file")] if isinstance(motor, dict) else []
+        targets += [(d, "file") for d in data.get("defects", []) if isinstance(d, dict)]
+        for table, key in targets:
+            if isinstance(table.get(key), str) and not Path(table[key]).is_absolute():
+                table[key] = str((base_dir / table[key]).resolve())
     return data
 
 

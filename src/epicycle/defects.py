@@ -1,14 +1,19 @@
 """Defect models: where a defect sits, when it engages and what composite error it adds.
 
-Two kinds exist now (configuration in :mod:`epicycle.config`):
+Kinds (configuration in :mod:`epicycle.config`), any number at once:
 
 * ``sinusoidal`` — a distributed composite error on one planet's meshes, the founding paper's
   eqs. (3)–(4): ``e = A·sin(order·φ + phase)`` with φ the mesh angle (2π per tooth passing);
 * ``spall`` — a local loss of material on one tooth of the sun, a planet or the ring. While that
-  tooth is in mesh the composite error rises by ``depth`` times a raised-cosine window of the
-  configured angular width, relieving the mesh (the tooth surface is lower):
-  ``e = depth·½·(1 + cos(2π·d/w))`` for ``|d| < w/2``, with d the tooth's distance from the contact
-  in mesh periods and ``w = width_deg/360·Z`` the width in mesh periods.
+  tooth is in mesh the composite error rises by ``depth`` times a raised-cosine window
+  ``W(d) = ½·(1 + cos(2π·d/w))`` for ``|d| < w/2``, with d the tooth's distance from the contact
+  in mesh periods and ``w = width_deg/360·Z`` the width in mesh periods (the surface is lower, so
+  the mesh is relieved);
+* ``crack`` — a root crack: the mesh stiffness is multiplied by ``1 − loss·W(d)`` while the tooth
+  is in mesh (default width: the contact ratio's duration, ``ε_α`` mesh periods);
+* ``chipped`` — both: error ``depth·W(d)`` and stiffness factor ``1 − loss·W(d)``;
+* ``profile`` — a measured error profile: over one revolution of a gear (periodic, placed like a
+  tooth defect) or over time on one planet's meshes, interpolated linearly.
 
 Engagement follows the gears' **angles in the state**, so a speed fluctuation moves the defect with
 it. With ``ψ_n`` the position of planet n and absolute angles θ:
@@ -27,45 +32,70 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
-SINUSOIDAL, SPALL = 0, 1
+SINUSOIDAL, SPALL, CRACK, CHIPPED, PROFILE_ANGLE, PROFILE_TIME = 0, 1, 2, 3, 4, 5
 MESH_SUN, MESH_RING, MESH_BOTH = 0, 1, 2
 GEAR_SUN, GEAR_PLANET, GEAR_RING = 0, 1, 2
 ALL_PLANETS = -1
-# one row per defect: kind, planet (or ALL_PLANETS), mesh code, gear, a, b, c, teeth
-DEFECT_WIDTH = 8
+# one row per defect: kind, planet (or ALL_PLANETS), mesh code, gear, a, w, c, teeth, loss
+DEFECT_WIDTH = 9
+MAX_STIFFNESS_LOSS = 0.98  # the mesh keeps at least 2 % of its stiffness
 
 
-def pack_defects(config) -> list[float]:
-    """The defect table of the compiled kernel, ``DEFECT_WIDTH`` numbers per defect."""
+def _placement(d, gs) -> tuple[int, int, int, int]:
+    """(planet index or ALL_PLANETS, mesh code, gear code, teeth) of a defect placed on a gear."""
+    meshes = {"sun": MESH_SUN, "ring": MESH_RING, "both": MESH_BOTH}
+    if d.gear == "planet":
+        flank = d.flank or "both"
+        return d.planet - 1, meshes[flank], GEAR_PLANET, gs.planet_teeth
+    if d.gear == "sun":
+        return ALL_PLANETS, MESH_SUN, GEAR_SUN, gs.sun_teeth
+    return ALL_PLANETS, MESH_RING, GEAR_RING, gs.ring_teeth
+
+
+def pack_defects(config, tables_offset: int = 0) -> tuple[list[float], list[float]]:
+    """The defect table of the compiled kernel (``DEFECT_WIDTH`` numbers per defect) and the
+    tabulated profiles it refers to (offsets relative to ``tables_offset``)."""
+    from .geometry import contact_ratios
+    from .io import read_profile
+
     gs = config.gear_set
-    teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}
     meshes = {"sun": MESH_SUN, "ring": MESH_RING, "both": MESH_BOTH}
     rows: list[float] = []
+    tables: list[float] = []
     for d in config.defects:
         if d.kind == "sinusoidal":
-            rows += [
-                SINUSOIDAL,
-                d.planet - 1,
-                meshes[d.mesh],
-                GEAR_PLANET,
-                d.amplitude,
-                d.order,
-                math.radians(d.phase_deg),
-                gs.planet_teeth,
-            ]
-        else:
-            z = teeth[d.gear]
-            if d.gear == "planet":
-                planet, mesh, gear = d.planet - 1, meshes[d.flank], GEAR_PLANET
+            rows += [SINUSOIDAL, d.planet - 1, meshes[d.mesh], GEAR_PLANET,
+                     d.amplitude, d.order, math.radians(d.phase_deg), gs.planet_teeth, 0.0]
+            continue
+        if d.kind == "profile":
+            x, v = read_profile(d.file, d.x_column, d.value_column, d.domain)
+            if d.domain == "angle":
+                planet, mesh, gear, z = _placement(d, gs)
+                x = np.mod(x, 360.0) * z / 360.0  # degrees of the gear → mesh periods
+                order = np.argsort(x)
+                x, v = x[order], v[order]
+                kind = PROFILE_ANGLE
             else:
-                planet, mesh = ALL_PLANETS, (MESH_SUN if d.gear == "sun" else MESH_RING)
-                gear = GEAR_SUN if d.gear == "sun" else GEAR_RING
-            width = d.width_deg / 360.0 * z  # mesh periods
-            rows += [SPALL, planet, mesh, gear, d.depth, width, d.tooth - 1, z]
-    return rows
+                planet, mesh, gear, z = d.planet - 1, meshes[d.mesh], GEAR_PLANET, 0
+                kind = PROFILE_TIME
+            rows += [kind, planet, mesh, gear, d.scale, x.size, tables_offset + len(tables), z, 0.0]
+            tables += [*x.tolist(), *v.tolist()]
+            continue
+        planet, mesh, gear, z = _placement(d, gs)
+        width_deg = d.width_deg
+        if width_deg is None:  # crack: the tooth is loaded for ε_α mesh periods
+            eps = config.mesh.sun_contact_ratio if gear != GEAR_RING else config.mesh.ring_contact_ratio
+            eps = eps or contact_ratios(gs)[1 if gear == GEAR_RING else 0]
+            width_deg = eps * 360.0 / z
+        depth = getattr(d, "depth", 0.0)
+        loss = min(getattr(d, "stiffness_loss", 0.0), MAX_STIFFNESS_LOSS)
+        kind = {"spall": SPALL, "crack": CRACK, "chipped": CHIPPED}[d.kind]
+        rows += [kind, planet, mesh, gear, depth, width_deg / 360.0 * z, d.tooth - 1, z, loss]
+    return rows, tables
 
 
 @njit(cache=True, inline="always")
@@ -83,23 +113,59 @@ def _window(d: float, width: float, rate: float) -> tuple[float, float]:
     return 0.5 * (1.0 + math.cos(arg)), -0.5 * math.sin(arg) * TWO_PI / width * rate
 
 
+@njit(cache=True, inline="always")
+def _periodic_table(p, off: int, n: int, x: float, period: float) -> tuple[float, float]:
+    """Periodic linear interpolation of the table (x[0..n), v[0..n)) at p[off:]; value and slope."""
+    u = x - period * math.floor(x / period)
+    lo, hi = 0, n
+    while hi - lo > 1:  # last index with x_i <= u
+        mid = (lo + hi) // 2
+        if p[off + mid] <= u:
+            lo = mid
+        else:
+            hi = mid
+    if u < p[off]:  # before the first point: the segment from the last point
+        i0, i1 = n - 1, 0
+        x0, x1 = p[off + n - 1] - period, p[off]
+    else:
+        i0, i1 = lo, (lo + 1) % n
+        x0 = p[off + lo]
+        x1 = p[off + i1] + (period if i1 == 0 else 0.0)
+    v0, v1 = p[off + n + i0], p[off + n + i1]
+    slope = (v1 - v0) / (x1 - x0) if x1 > x0 else 0.0
+    return v0 + slope * (u - x0), slope
+
+
+@njit(cache=True, inline="always")
+def _time_table(p, off: int, n: int, t: float) -> tuple[float, float]:
+    """Linear interpolation in time, held at the ends; value and slope."""
+    if t <= p[off]:
+        return p[off + n], 0.0
+    if t >= p[off + n - 1]:
+        return p[off + 2 * n - 1], 0.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if p[off + mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    slope = (p[off + n + hi] - p[off + n + lo]) / (p[off + hi] - p[off + lo])
+    return p[off + n + lo] + slope * (t - p[off + lo]), slope
+
+
 @njit(cache=True)
 def defect_errors(
-    table,
-    offset: int,
-    count: int,
-    planet: int,
-    ring: bool,
-    cycle: float,
-    gear_count: float,
-    planet_count: float,
-) -> tuple[float, float, float]:
-    """Composite error the defects add to one mesh, and its partial derivatives.
+    table, offset: int, count: int, planet: int, ring: bool, cycle: float,
+    gear_count: float, planet_count: float, t: float,
+) -> tuple[float, float, float, float, float, float, float]:
+    """What the defects do to one mesh: composite error, stiffness loss, and their derivatives.
 
     Parameters
     ----------
     table : ndarray
-        The parameter vector holding the defect table at ``offset`` (``count`` rows).
+        The parameter vector holding the defect table at ``offset`` (``count`` rows) and the
+        profiles the rows point to.
     planet : int
         Planet index of the mesh, from 0.
     ring : bool
@@ -111,15 +177,22 @@ def defect_errors(
         with ``cycle``.
     planet_count : float
         ``c_n`` of the planet.
+    t : float
+        Time, s (time-domain profiles).
 
     Returns
     -------
-    e, de/dcycle, de/dc_n : float
-        m, m per period, m per period. ``ė = de/dcycle·ṗ + de/dc_n·ċ_n``.
+    e, de/dcycle, de/dc_n, de/dt, loss, dloss/dcycle, dloss/dc_n
+        The error (m) and its partial derivatives (m per period, m/s); the fraction of mesh
+        stiffness lost and its partial derivatives. ``ė = de/dcycle·ṗ + de/dc_n·ċ_n + de/dt``.
     """
     e = 0.0
     d_cycle = 0.0
     d_planet = 0.0
+    d_time = 0.0
+    loss = 0.0
+    l_cycle = 0.0
+    l_planet = 0.0
     mesh_code = MESH_RING if ring else MESH_SUN
     for i in range(count):
         b = offset + DEFECT_WIDTH * i
@@ -136,16 +209,35 @@ def defect_errors(
             e += a * math.sin(arg)
             d_cycle += a * math.cos(arg) * w * TWO_PI
             continue
+        if kind == PROFILE_TIME:
+            v, dv = _time_table(table, int(c), int(w), t)
+            e += a * v
+            d_time += a * dv
+            continue
         gear, z = int(table[b + 3]), table[b + 7]
-        if gear == GEAR_PLANET:
-            shift = 0.0 if ring else 0.5 * z
-            s, ds = _window(_wrap(planet_count + shift - c, z), w, 1.0)
-            d_planet += a * ds
+        on_planet = gear == GEAR_PLANET
+        if on_planet:
+            pos = planet_count + (0.0 if ring else 0.5 * z)
         elif gear == GEAR_SUN:
-            s, ds = _window(_wrap(gear_count + c, z), w, 1.0)
-            d_cycle += a * ds
+            pos = gear_count
         else:
-            s, ds = _window(_wrap(gear_count - c, z), w, 1.0)
-            d_cycle += a * ds
-        e += a * s
-    return e, d_cycle, d_planet
+            pos = gear_count
+        if kind == PROFILE_ANGLE:
+            v, dv = _periodic_table(table, int(c), int(w), pos, z)
+            s, ds = a * v, a * dv
+            depth, lw = 1.0, 0.0
+        else:
+            d = _wrap(pos + c, z) if gear == GEAR_SUN else _wrap(pos - c, z)
+            s, ds = _window(d, w, 1.0)
+            depth, lw = a, table[b + 8]
+        e += depth * s
+        loss += lw * s
+        if on_planet:
+            d_planet += depth * ds
+            l_planet += lw * ds
+        else:
+            d_cycle += depth * ds
+            l_cycle += lw * ds
+    if loss > MAX_STIFFNESS_LOSS:
+        loss, l_cycle, l_planet = MAX_STIFFNESS_LOSS, 0.0, 0.0
+    return e, d_cycle, d_planet, d_time, loss, l_cycle, l_planet

@@ -92,3 +92,26 @@ def read_torque_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         row = int(np.flatnonzero(steps <= 0)[0]) + 2
         raise DataError(f"{path}: column 'time', row {row}: time must increase strictly")
     return np.ascontiguousarray(t), np.ascontiguousarray(v)
+
+
+def read_profile(path: str | Path, x_column: str, value_column: str, domain: str) -> tuple[np.ndarray, np.ndarray]:
+    """A measured error profile: ``x_column`` (degrees of the gear, or seconds) and ``value_column``.
+
+    Angle profiles cover one revolution (values outside [0, 360) wrap, duplicates are an error);
+    time profiles must increase strictly. At least 4 rows.
+    """
+    frame = read_table(path, [x_column, value_column])
+    x = frame[x_column].to_numpy(dtype=float)
+    v = frame[value_column].to_numpy(dtype=float)
+    if x.size < 4:
+        raise DataError(f"{path}: a profile needs at least 4 rows (found {x.size})")
+    if domain == "time":
+        steps = np.diff(x)
+        if np.any(steps <= 0):
+            row = int(np.flatnonzero(steps <= 0)[0]) + 2
+            raise DataError(f"{path}: column {x_column!r}, row {row}: time must increase strictly")
+    else:
+        wrapped = np.mod(x, 360.0)
+        if np.unique(np.round(wrapped, 12)).size != x.size:
+            raise DataError(f"{path}: column {x_column!r}: repeated angles within one revolution")
+    return np.ascontiguousarray(x), np.ascontiguousarray(v)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, cfunc, njit, types
 
-from .defects import defect_errors, pack_defects
+from .defects import DEFECT_WIDTH, defect_errors, pack_defects
 from .mesh import STIFFNESS_MODELS, TWO_PI, contact, stiffness
 
 # ------------------------------------------------------------------------ parameter vector layout
@@ -147,7 +147,7 @@ def idx_ledger(n: int) -> int:
     return 9 + 2 * n
 
 
-# Kernel output per sample: 6 per planet then these scalars
+# Kernel output per sample: 8 per planet (PER_PLANET) then these scalars
 KERNEL_SCALARS = (
     "motor_voltage",
     "motor_torque",
@@ -158,8 +158,20 @@ KERNEL_SCALARS = (
 )
 
 
+PER_PLANET = (
+    "sun_mesh_deflection",
+    "ring_mesh_deflection",
+    "sun_mesh_force",
+    "ring_mesh_force",
+    "sun_mesh_stiffness",
+    "ring_mesh_stiffness",
+    "sun_mesh_error",
+    "ring_mesh_error",
+)
+
+
 def kernel_output_size(n: int) -> int:
-    return 6 * n + len(KERNEL_SCALARS)
+    return len(PER_PLANET) * n + len(KERNEL_SCALARS)
 
 
 @njit(cache=True, inline="always")
@@ -243,20 +255,26 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
         # sun-planet mesh
         cyc = cyc_s - p[off_gs + j]
         k, dk = stiffness(cyc, 1.0, p[P_KS], kmodel, kvar, kphase, p[P_DUTY_S], width)
-        e, de_c, de_p = defect_errors(p, off_def, n_def, j, False, cyc, count_s, count_p)
-        ed = de_c * rate_s + de_p * rate_p
+        e, de_c, de_p, de_t, ls, ls_c, ls_p = defect_errors(
+            p, off_def, n_def, j, False, cyc, count_s, count_p, t
+        )
+        dk_c = dk * (1.0 - ls) - k * ls_c  # ∂k/∂cycle and ∂k/∂c_n with the defects' stiffness loss
+        dk_p = -k * ls_p
+        k = k * (1.0 - ls)
+        ed = de_c * rate_s + de_p * rate_p + de_t
         d = x_s + x_n - e
         dd = v_s + v_n - ed
         fs, deff_s, fdmp, on = contact(d, dd, k, p[P_DS], flank, separation, backlash)
         if on:
             pw_damp += fdmp * dd
             elastic += 0.5 * k * deff_s * deff_s
+            pw_te -= fs * de_t  # errors prescribed in time do work
             if time_phase:  # prescribed in time: the excitation does work on the system
-                pw_te -= fs * ed
-                pw_par += 0.5 * dk * rate_s * deff_s * deff_s
+                pw_te -= fs * (de_c * rate_s + de_p * rate_p)
+                pw_par += 0.5 * (dk_c * rate_s + dk_p * rate_p) * deff_s * deff_s
             else:  # V = ½k(φ)(bq − e(φ))²: reaction of the mesh geometry on the rotations
-                g_cyc = fs * de_c - 0.5 * dk * deff_s * deff_s
-                g_p = fs * de_p
+                g_cyc = fs * de_c - 0.5 * dk_c * deff_s * deff_s
+                g_p = fs * de_p - 0.5 * dk_p * deff_s * deff_s
                 f_s += g_cyc * zs / (TWO_PI * rbs)
                 f_c += (zp * g_p - zs * g_cyc) / (TWO_PI * rc)
                 fn_extra -= g_p * zp / (TWO_PI * rbp)
@@ -264,23 +282,30 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
             out[j] = d
             out[2 * n + j] = fs
             out[4 * n + j] = k
+            out[6 * n + j] = e
         # ring-planet mesh
         cyc = cyc_r + p[off_gr + j] + p[P_GAMMA_RS]
         k, dk = stiffness(cyc, 1.0, p[P_KR], kmodel, kvar, kphase, p[P_DUTY_R], width)
-        e, de_c, de_p = defect_errors(p, off_def, n_def, j, True, cyc, count_r, count_p)
-        ed = de_c * rate_r + de_p * rate_p
+        e, de_c, de_p, de_t, ls, ls_c, ls_p = defect_errors(
+            p, off_def, n_def, j, True, cyc, count_r, count_p, t
+        )
+        dk_c = dk * (1.0 - ls) - k * ls_c
+        dk_p = -k * ls_p
+        k = k * (1.0 - ls)
+        ed = de_c * rate_r + de_p * rate_p + de_t
         d = x_r - x_n - e
         dd = v_r - v_n - ed
         fr, deff_r, fdmp, on = contact(d, dd, k, p[P_DR], flank, separation, backlash)
         if on:
             pw_damp += fdmp * dd
             elastic += 0.5 * k * deff_r * deff_r
+            pw_te -= fr * de_t
             if time_phase:
-                pw_te -= fr * ed
-                pw_par += 0.5 * dk * rate_r * deff_r * deff_r
+                pw_te -= fr * (de_c * rate_r + de_p * rate_p)
+                pw_par += 0.5 * (dk_c * rate_r + dk_p * rate_p) * deff_r * deff_r
             else:
-                g_cyc = fr * de_c - 0.5 * dk * deff_r * deff_r
-                g_p = fr * de_p
+                g_cyc = fr * de_c - 0.5 * dk_c * deff_r * deff_r
+                g_p = fr * de_p - 0.5 * dk_p * deff_r * deff_r
                 f_c += (zr * g_cyc + zp * g_p) / (TWO_PI * rc)
                 f_r -= g_cyc * zr / (TWO_PI * rbr)
                 fn_extra -= g_p * zp / (TWO_PI * rbp)
@@ -288,6 +313,7 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
             out[n + j] = d
             out[3 * n + j] = fr
             out[5 * n + j] = k
+            out[7 * n + j] = e
         f_c += cs * fs + cr * fr
         f_s -= fs
         f_r -= fr
@@ -377,7 +403,7 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
     dy[il + 9] = pw_ring
 
     if record:
-        o = 6 * n
+        o = 8 * n
         out[o + 0] = volts
         out[o + 1] = t_motor
         out[o + 2] = emf
@@ -417,7 +443,7 @@ def rhs_address() -> int:
 def evaluate_samples(t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Kernel outputs for every sample (rows of ``y``); see :data:`KERNEL_SCALARS`."""
     n = int(p[P_N])
-    out = np.empty((t.shape[0], 6 * n + 6))
+    out = np.empty((t.shape[0], 8 * n + 6))
     dy = np.empty(y.shape[1])
     for i in range(t.shape[0]):
         _evaluate(t[i], y[i], p, dy, out[i])
@@ -518,7 +544,6 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
         f_mesh = gs.ring_teeth * w_c_nom / (2 * math.pi)
     time_phase = config.model.mesh_phase == "time"
 
-    defects = pack_defects(config)
 
     series_t, series_v = (np.empty(0), np.empty(0)) if torque_series is None else torque_series
     if motor.kind == "dc_motor":
@@ -530,7 +555,9 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     off_gr = off_gs + n
     off_psi = off_gr + n
     off_def = off_psi + n
-    off_series = off_def + len(defects)
+    off_tables = off_def + DEFECT_WIDTH * len(config.defects)
+    defects, tables = pack_defects(config, off_tables)
+    off_series = off_tables + len(tables)
     n_par = off_series + 2 * len(series_t)
     p = np.zeros(n_par)
     p[P_NSTATE] = state_size(n)
@@ -582,7 +609,8 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
     p[off_gr:off_psi] = gam_r
     p[off_psi:off_def] = g.psi
     p[P_OFF_PSI], p[P_ZP] = off_psi, gs.planet_teeth
-    p[off_def:off_series] = defects
+    p[off_def:off_tables] = defects
+    p[off_tables:off_series] = tables
     p[off_series : off_series + len(series_t)] = series_t
     p[off_series + len(series_t) :] = series_v
     return Model(p, n, g, literal, ring_free, drive_carrier, f_mesh, (mc, ms, mp, mr))

@@ -315,6 +315,7 @@ def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) 
         I_XP,
         I_XS,
         KERNEL_SCALARS,
+        PER_PLANET,
         LEDGER,
         evaluate_samples,
         idx_ia,
@@ -342,20 +343,11 @@ def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) 
     if model.ring_free:
         ch["ring_angle"] = y[:, idx_ring(n)] / g.r_br
         ch["ring_speed"] = y[:, idx_ring(n) + 1] / g.r_br
-    for block, name in enumerate(
-        (
-            "sun_mesh_deflection",
-            "ring_mesh_deflection",
-            "sun_mesh_force",
-            "ring_mesh_force",
-            "sun_mesh_stiffness",
-            "ring_mesh_stiffness",
-        )
-    ):
+    for block, name in enumerate(PER_PLANET):
         for j in range(n):
             ch[f"{name}_{j + 1}"] = k[:, block * n + j]
     ch["transmission_error"] = y[:, I_XS]
-    scal = {name: k[:, 6 * n + i] for i, name in enumerate(KERNEL_SCALARS)}
+    scal = {name: k[:, len(PER_PLANET) * n + i] for i, name in enumerate(KERNEL_SCALARS)}
     ch["motor_voltage"] = scal["motor_voltage"]
     ch["motor_current"] = y[:, idx_ia(n)]
     ch["motor_torque"] = scal["motor_torque"]
