@@ -157,6 +157,8 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
         SinusoidalError(planet=2, mesh="both", amplitude=3e-6, order=1.0, phase_deg=30.0),
         Spall(gear="planet", planet=1, tooth=1, flank="both", depth=4e-6, width_deg=20.0),
         Spall(gear="sun", tooth=2, depth=2e-6, width_deg=40.0),
+        Crack(gear="planet", planet=2, tooth=3, stiffness_loss=0.4, width_deg=25.0),
+        ChippedTooth(gear="ring", tooth=5, depth=3e-6, stiffness_loss=0.3, width_deg=8.0),
     )
     cfg = cfg.model_copy(update={"defects": defects})
     model = build_model(cfg)
@@ -172,17 +174,19 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
         y = _state_from_u(m, q, np.zeros(n))
         return evaluate_samples(np.zeros(1), y[None, :], m.params)[0, i_energy]
 
-    # carrier angles at which a spall is in mesh (found by scanning), plus random ones
+    # for each local defect, carrier angles at which it is in mesh (found by scanning)
     u0 = rng.normal(size=n) * 2e-6
-    scan = np.linspace(0, 2 * np.pi, 721)
-    hits = [
-        th
-        for th in scan
-        if potential(np.r_[g.r_c * th, u0[1:]]) != potential(np.r_[g.r_c * th, u0[1:]], healthy)
-    ]
-    assert len(hits) > 10
-    for theta in (*rng.choice(hits, size=4, replace=False), *rng.uniform(0, 2 * np.pi, size=2)):
-        u = rng.normal(size=n) * 2e-6
+    scan = np.linspace(0, 2 * np.pi, 1441)
+    thetas = list(rng.uniform(0, 2 * np.pi, size=2))
+    for d in defects[1:]:
+        alone = build_model(cfg.model_copy(update={"defects": (defects[0], d)}))
+        hits = [th for th in scan
+                if potential(np.r_[g.r_c * th, u0[1:]], alone)
+                != potential(np.r_[g.r_c * th, u0[1:]], healthy)]
+        assert len(hits) > 3, d
+        thetas += list(rng.choice(hits, size=2, replace=False))
+    for theta in thetas:
+        u = u0 + rng.normal(size=n) * 1e-7
         u[0] = g.r_c * theta
         grad = np.empty(n)
         for k in range(n):
