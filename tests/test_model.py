@@ -180,9 +180,11 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
     thetas = list(rng.uniform(0, 2 * np.pi, size=2))
     for d in defects[1:]:
         alone = build_model(cfg.model_copy(update={"defects": (defects[0], d)}))
-        hits = [th for th in scan
-                if potential(np.r_[g.r_c * th, u0[1:]], alone)
-                != potential(np.r_[g.r_c * th, u0[1:]], healthy)]
+        hits = [
+            th
+            for th in scan
+            if potential(np.r_[g.r_c * th, u0[1:]], alone) != potential(np.r_[g.r_c * th, u0[1:]], healthy)
+        ]
         assert len(hits) > 3, d
         thetas += list(rng.choice(hits, size=2, replace=False))
     for theta in thetas:

@@ -68,8 +68,17 @@ def pack_defects(config, tables_offset: int = 0) -> tuple[list[float], list[floa
     tables: list[float] = []
     for d in config.defects:
         if d.kind == "sinusoidal":
-            rows += [SINUSOIDAL, d.planet - 1, meshes[d.mesh], GEAR_PLANET,
-                     d.amplitude, d.order, math.radians(d.phase_deg), gs.planet_teeth, 0.0]
+            rows += [
+                SINUSOIDAL,
+                d.planet - 1,
+                meshes[d.mesh],
+                GEAR_PLANET,
+                d.amplitude,
+                d.order,
+                math.radians(d.phase_deg),
+                gs.planet_teeth,
+                0.0,
+            ]
             continue
         if d.kind == "profile":
             x, v = read_profile(d.file, d.x_column, d.value_column, d.domain)
@@ -156,8 +165,15 @@ def _time_table(p, off: int, n: int, t: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def defect_errors(
-    table, offset: int, count: int, planet: int, ring: bool, cycle: float,
-    gear_count: float, planet_count: float, t: float,
+    table,
+    offset: int,
+    count: int,
+    planet: int,
+    ring: bool,
+    cycle: float,
+    gear_count: float,
+    planet_count: float,
+    t: float,
 ) -> tuple[float, float, float, float, float, float, float]:
     """What the defects do to one mesh: composite error, stiffness loss, and their derivatives.
 

@@ -94,7 +94,9 @@ def read_torque_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(t), np.ascontiguousarray(v)
 
 
-def read_profile(path: str | Path, x_column: str, value_column: str, domain: str) -> tuple[np.ndarray, np.ndarray]:
+def read_profile(
+    path: str | Path, x_column: str, value_column: str, domain: str
+) -> tuple[np.ndarray, np.ndarray]:
     """A measured error profile: ``x_column`` (degrees of the gear, or seconds) and ``value_column``.
 
     Angle profiles cover one revolution (values outside [0, 360) wrap, duplicates are an error);

@@ -544,7 +544,6 @@ def build_model(config, torque_series: tuple[np.ndarray, np.ndarray] | None = No
         f_mesh = gs.ring_teeth * w_c_nom / (2 * math.pi)
     time_phase = config.model.mesh_phase == "time"
 
-
     series_t, series_v = (np.empty(0), np.empty(0)) if torque_series is None else torque_series
     if motor.kind == "dc_motor":
         kind = MOTOR_DC
