@@ -114,6 +114,15 @@ def info(
     t.add_row("mesh harmonics reaching sun/carrier", ", ".join(map(str, rep.rotational_harmonics)), "of 1–6")
     t.add_row("fixed-transducer line near f_mesh", f"{rep.fixed_transducer_order}", "× f_c")
     out.print(t)
+    if rep.families:
+        ft = Table(title="defect signatures: f_d, its harmonics, sidebands l·f_mesh + k·f_d (k = −3…3)")
+        for col in ("location", "f_d (Hz)", "2·f_d, 3·f_d (Hz)", "around f_mesh (Hz)", "around 2·f_mesh (Hz)"):
+            ft.add_column(col)
+        for loc, fam in rep.families.items():
+            ft.add_row(loc, _fmt(fam["frequency_hz"]), ", ".join(_fmt(f) for f in fam["harmonics_hz"][1:]),
+                       ", ".join(_fmt(f, 4) for f in fam["sidebands_hz"]["1"]),
+                       ", ".join(_fmt(f, 4) for f in fam["sidebands_hz"]["2"]))
+        out.print(ft)
     for note in rep.notes:
         out.print(f"note: {note}")
 

@@ -12,6 +12,7 @@ import os
 import tempfile
 from collections.abc import Callable
 from contextlib import suppress
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -117,3 +118,179 @@ def read_profile(
         if np.unique(np.round(wrapped, 12)).size != x.size:
             raise DataError(f"{path}: column {x_column!r}: repeated angles within one revolution")
     return np.ascontiguousarray(x), np.ascontiguousarray(v)
+
+
+# ---------------------------------------------------------------------------- measured records
+@dataclass(frozen=True)
+class Recording:
+    """A measured (or simulated) record: uniformly sampled channels, optionally a carrier angle.
+
+    Attributes
+    ----------
+    source : str
+        File it came from.
+    fs : float
+        Sample rate, Hz.
+    channels : dict of str to ndarray
+    carrier_angle : ndarray or None
+        Carrier angle, rad (from an angle channel, or integrated from tacho pulses).
+    """
+
+    source: str
+    fs: float
+    channels: dict
+    carrier_angle: np.ndarray | None = None
+
+    @property
+    def duration(self) -> float:
+        return len(next(iter(self.channels.values()))) / self.fs
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.channels[name]
+
+
+def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
+    """Every column of a CSV, Parquet, MAT or TDMS file as raw arrays (not yet validated)."""
+    suffix = path.suffix.lower()
+    try:
+        if suffix in (".csv", ".txt", ".parquet"):
+            if suffix != ".parquet":
+                with open(path, encoding="utf-8") as fh:
+                    first = fh.readline()
+                skip = 1 if first.startswith("# epicycle ") else 0
+                import pandas as pd
+
+                frame = pd.read_csv(path, skiprows=skip)
+            else:
+                import pandas as pd
+
+                frame = pd.read_parquet(path)
+            return {str(c): frame[c].to_numpy() for c in frame.columns}
+        if suffix == ".mat":
+            import scipy.io
+
+            try:
+                data = scipy.io.loadmat(path, squeeze_me=True)
+            except NotImplementedError:
+                raise DataError(f"{path}: MATLAB v7.3 (HDF5) files are not supported; save with -v7") from None
+            return {k: np.atleast_1d(np.asarray(v)) for k, v in data.items() if not k.startswith("__")}
+        if suffix == ".tdms":
+            from nptdms import TdmsFile
+
+            out = {}
+            with TdmsFile.open(path) as tdms:
+                for group in tdms.groups():
+                    for ch in group.channels():
+                        arr = ch[:]
+                        out[f"{group.name}/{ch.name}"] = arr
+                        out.setdefault(ch.name, arr)
+                        inc = ch.properties.get("wf_increment")
+                        if inc:
+                            out.setdefault("__wf_increment__", np.array([float(inc)]))
+            return out
+    except DataError:
+        raise
+    except Exception as err:
+        raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
+    raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat or .tdms)")
+
+
+def _numeric(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
+    import pandas as pd
+
+    values = pd.to_numeric(pd.Series(np.ravel(raw)), errors="coerce").to_numpy(dtype=float)
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        row = int(bad[0])
+        what = "empty or NaN" if pd.isna(pd.Series(np.ravel(raw)).iloc[row]) else f"not a number ({np.ravel(raw)[row]!r})"
+        raise DataError(f"{path}: channel {name!r}, row {row + 1}: {what}")
+    return values
+
+
+def read_recording(
+    path: str | Path,
+    channels: list[str] | None = None,
+    time_column: str | None = "time",
+    fs: float | None = None,
+    angle_column: str | None = None,
+    tacho_column: str | None = None,
+    pulses_per_revolution: int = 1,
+) -> Recording:
+    """Read a record for diagnosis from CSV, Parquet, MATLAB .mat, NI TDMS or an epicycle result.
+
+    Parameters
+    ----------
+    path : str or Path
+    channels : list of str, optional
+        Channels to keep (default: ``motor_current`` and ``generator_current`` where present).
+        TDMS channels are named ``group/channel`` or just ``channel``.
+    time_column : str or None
+        Column of sample times, s (uniform sampling required). Ignored when ``fs`` is given.
+    fs : float, optional
+        Sample rate, Hz, when the file has no time column.
+    angle_column : str, optional
+        Carrier angle channel, rad (e.g. ``carrier_angle`` of a simulation result).
+    tacho_column : str, optional
+        Tacho pulse channel: rising edges through the mid level, ``pulses_per_revolution`` per
+        carrier revolution, turned into a carrier angle by linear interpolation between pulses.
+
+    Raises
+    ------
+    DataError
+        Missing file or channel, non-numeric or NaN cells, non-monotonic or non-uniform time, no
+        sample rate, channels of different lengths — naming the file, channel and row.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"{path}: file not found")
+    cols = _columns_from_file(path)
+    wanted = channels or [c for c in ("motor_current", "generator_current") if c in cols]
+    if not wanted:
+        raise DataError(f"{path}: no channel selected and no motor_current/generator_current column "
+                        f"(columns: {', '.join(k for k in cols if not k.startswith('__'))})")
+    for name in [*wanted, *(c for c in (angle_column, tacho_column) if c)]:
+        if name not in cols:
+            avail = ", ".join(k for k in cols if not k.startswith("__"))
+            raise DataError(f"{path}: missing channel {name!r} (channels: {avail})")
+    data = {name: _numeric(path, name, cols[name]) for name in wanted}
+    n = {len(v) for v in data.values()}
+    if len(n) != 1:
+        raise DataError(f"{path}: channels have different lengths {sorted(n)}")
+    n_rows = n.pop()
+    if fs is None:
+        if time_column and time_column in cols:
+            t = _numeric(path, time_column, cols[time_column])
+            steps = np.diff(t)
+            if np.any(steps <= 0):
+                row = int(np.flatnonzero(steps <= 0)[0]) + 2
+                raise DataError(f"{path}: channel {time_column!r}, row {row}: time does not increase")
+            dt = float(np.median(steps))
+            jitter = np.abs(steps - dt) > 1e-3 * dt
+            if np.any(jitter):
+                row = int(np.flatnonzero(jitter)[0]) + 2
+                raise DataError(f"{path}: channel {time_column!r}, row {row}: non-uniform sampling "
+                                f"(step {steps[row - 2]:.6g} s against {dt:.6g} s); resample first")
+            fs = 1.0 / dt
+        elif "__wf_increment__" in cols:
+            fs = 1.0 / float(cols["__wf_increment__"][0])
+        else:
+            raise DataError(f"{path}: no time column {time_column!r} and no sample rate: give fs")
+    if not (np.isfinite(fs) and fs > 0):
+        raise DataError(f"{path}: sample rate must be positive (got {fs})")
+    angle = None
+    if angle_column:
+        angle = _numeric(path, angle_column, cols[angle_column])
+    elif tacho_column:
+        pulse = _numeric(path, tacho_column, cols[tacho_column])
+        level = 0.5 * (pulse.min() + pulse.max())
+        edges = np.flatnonzero((pulse[1:] >= level) & (pulse[:-1] < level)) + 1
+        if edges.size < 3:
+            raise DataError(f"{path}: channel {tacho_column!r}: fewer than 3 tacho pulses")
+        k = np.arange(edges.size) * 2 * np.pi / pulses_per_revolution
+        angle = np.interp(np.arange(n_rows), edges, k, left=np.nan, right=np.nan)
+        slope = (k[-1] - k[0]) / (edges[-1] - edges[0])
+        head, tail = np.isnan(angle) & (np.arange(n_rows) < edges[0]), np.isnan(angle)
+        angle[head] = k[0] - slope * (edges[0] - np.flatnonzero(head))
+        tail = np.isnan(angle)
+        angle[tail] = k[-1] + slope * (np.flatnonzero(tail) - edges[-1])
+    return Recording(str(path), float(fs), data, angle)

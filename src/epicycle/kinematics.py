@@ -58,6 +58,44 @@ def fault_frequencies(
     }
 
 
+LOCATIONS = {
+    "sun": "sun_local",
+    "planet (one flank)": "planet_local",
+    "planet (both flanks)": "planet_both_flanks",
+    "ring": "ring_local",
+    "planet pass": "planet_pass",
+}
+
+
+def defect_families(
+    sun_teeth: int, planet_teeth: int, ring_teeth: int, n_planets: int, carrier_hz: float,
+    harmonics: int = 3, mesh_harmonics: int = 2, sidebands: int = 3,
+) -> dict[str, dict]:
+    """Characteristic frequency of each defect location, its harmonics, and its sideband family
+    ``l·f_m + k·f_d`` around the first mesh harmonics (physics-notes §6: a torsional model shows a
+    fault as harmonics of f_d and sidebands of the mesh harmonics, no transfer path).
+
+    Examples
+    --------
+    >>> fam = defect_families(19, 17, 56, 3, 12.1 / 60)
+    >>> round(fam["sun"]["frequency_hz"], 4), [round(f, 3) for f in fam["sun"]["sidebands_hz"]["1"][2:5]]
+    (1.7832, [9.51, 11.293, 13.076])
+    """
+    ff = fault_frequencies(sun_teeth, planet_teeth, ring_teeth, n_planets, carrier_hz)
+    out = {}
+    for name, key in LOCATIONS.items():
+        f_d = ff[key]
+        out[name] = {
+            "frequency_hz": f_d,
+            "harmonics_hz": [h * f_d for h in range(1, harmonics + 1)],
+            "sidebands_hz": {
+                str(lh): [lh * ff["mesh"] + k * f_d for k in range(-sidebands, sidebands + 1)]
+                for lh in range(1, mesh_harmonics + 1)
+            },
+        }
+    return out
+
+
 def rotational_harmonics(sun_teeth: int, n_planets: int, max_harmonic: int = 6) -> list[int]:
     """Mesh harmonics l that reach the rotational (sun/carrier) response: ``l·Z_s ≡ 0 (mod N)``.
 
@@ -94,6 +132,7 @@ class KinematicsReport:
     planet_speed: float | None
     planet_speed_relative: float | None
     frequencies_hz: dict[str, float]
+    families: dict[str, dict]
     rotational_harmonics: list[int]
     fixed_transducer_order: int
     paper_literal: bool
@@ -118,6 +157,7 @@ def report(config) -> KinematicsReport:
     if w_in is None:
         w_s = w_c = w_p = w_rel = None
         freqs: dict[str, float] = {}
+        families: dict[str, dict] = {}
         notes.append("no nominal speed: set model.nominal_input_speed or a controller set point")
     else:
         w_c = w_in if drive == "carrier" else w_in / geo.ratio
@@ -125,6 +165,7 @@ def report(config) -> KinematicsReport:
         w_p = w_c * geo.planet_ratio
         w_rel = w_p - w_c
         freqs = fault_frequencies(zs, zp, zr, n, w_c / (2 * math.pi))
+        families = defect_families(zs, zp, zr, n, w_c / (2 * math.pi))
     if literal:
         notes.append(
             f"paper_literal: the printed radii give ratio {geo.ratio:.4f}, the tooth counts "
@@ -144,6 +185,7 @@ def report(config) -> KinematicsReport:
         planet_speed=w_p,
         planet_speed_relative=w_rel,
         frequencies_hz=freqs,
+        families=families,
         rotational_harmonics=rotational_harmonics(zs, n),
         fixed_transducer_order=fixed_transducer_line(zr, n),
         paper_literal=literal,
