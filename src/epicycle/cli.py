@@ -116,12 +116,22 @@ def info(
     out.print(t)
     if rep.families:
         ft = Table(title="defect signatures: f_d, its harmonics, sidebands l·f_mesh + k·f_d (k = −3…3)")
-        for col in ("location", "f_d (Hz)", "2·f_d, 3·f_d (Hz)", "around f_mesh (Hz)", "around 2·f_mesh (Hz)"):
+        for col in (
+            "location",
+            "f_d (Hz)",
+            "2·f_d, 3·f_d (Hz)",
+            "around f_mesh (Hz)",
+            "around 2·f_mesh (Hz)",
+        ):
             ft.add_column(col)
         for loc, fam in rep.families.items():
-            ft.add_row(loc, _fmt(fam["frequency_hz"]), ", ".join(_fmt(f) for f in fam["harmonics_hz"][1:]),
-                       ", ".join(_fmt(f, 4) for f in fam["sidebands_hz"]["1"]),
-                       ", ".join(_fmt(f, 4) for f in fam["sidebands_hz"]["2"]))
+            ft.add_row(
+                loc,
+                _fmt(fam["frequency_hz"]),
+                ", ".join(_fmt(f) for f in fam["harmonics_hz"][1:]),
+                ", ".join(_fmt(f, 4) for f in fam["sidebands_hz"]["1"]),
+                ", ".join(_fmt(f, 4) for f in fam["sidebands_hz"]["2"]),
+            )
         out.print(ft)
     for note in rep.notes:
         out.print(f"note: {note}")
@@ -356,6 +366,63 @@ def modes_cmd(
         out.print(ct)
         if out_path is not None:
             out.print(f"wrote {out_path}")
+
+
+# ---------------------------------------------------------------------------- diagnose
+@app.command("diagnose")
+def diagnose_cmd(
+    signal_file: Annotated[Path, typer.Argument(help="record: .csv, .parquet, .mat, .tdms or a result")],
+    config: Annotated[Path | None, typer.Option("--config", "-c", help="gearbox configuration TOML")] = None,
+    preset: PresetOpt = None,
+    set_: SetOpt = None,
+    baseline: Annotated[Path | None, typer.Option(help="healthy record of the same machine")] = None,
+    channels: Annotated[str, typer.Option(help="comma-separated current channels")] = "",
+    fs: Annotated[float | None, typer.Option(help="sample rate, Hz, if the file has no time")] = None,
+    time_column: Annotated[str, typer.Option(help="time column, s")] = "time",
+    angle_column: Annotated[str | None, typer.Option(help="carrier angle channel, rad")] = None,
+    tacho_column: Annotated[str | None, typer.Option(help="tacho pulse channel (1/carrier rev)")] = None,
+    far: Annotated[float, typer.Option(help="false-alarm rate of the detection")] = 0.01,
+    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Detect, locate and size a gear defect from machine currents."""
+    from .diagnose import DiagnosisSettings, diagnose
+    from .errors import ConfigError
+    from .io import atomic_write, read_recording
+
+    if not 0 < far < 0.5:
+        raise ConfigError(f"--far must lie in (0, 0.5) (got {far})")
+    cfg = _load(config, preset, set_)
+    names = [c.strip() for c in channels.split(",") if c.strip()] or None
+    kw = dict(
+        channels=names, time_column=time_column, fs=fs, angle_column=angle_column, tacho_column=tacho_column
+    )
+    rec = read_recording(signal_file, **kw)
+    base = read_recording(baseline, **kw) if baseline is not None else None
+    res = diagnose(rec, cfg, baseline=base, settings=DiagnosisSettings(false_alarm_rate=far))
+    if out_path is not None:
+        atomic_write(out_path, lambda tmp: tmp.write_text(res.to_markdown(), "utf-8"))
+    if as_json:
+        sys.stdout.write(json.dumps(res.as_dict(), indent=2, default=float) + "\n")
+        return
+    verdict = f"DEFECT on the {res.location}" if res.detected else "no defect detected"
+    out.print(
+        f"{signal_file}: {verdict} (false-alarm rate {100 * far:g} %, carrier {res.carrier_hz:.5g} Hz "
+        f"from the {res.speed_source})"
+    )
+    t = Table()
+    for col in ("location", "statistic", "threshold", "ratio"):
+        t.add_column(col, justify="left" if col == "location" else "right")
+    for loc, v in res.statistics.items():
+        t.add_row(loc, _fmt(v), _fmt(res.thresholds[loc]), _fmt(v / res.thresholds[loc], 3))
+    out.print(t)
+    if res.detected:
+        out.print(f"planet: {res.planet or '—'} ({res.planet_reason})")
+        if res.severity is not None:
+            lo, hi = res.severity_interval
+            out.print(f"severity ({res.severity_kind}): {res.severity:.3g} [{lo:.3g}, {hi:.3g}]")
+    if out_path is not None:
+        out.print(f"wrote {out_path}")
 
 
 # ---------------------------------------------------------------------------- reproduce

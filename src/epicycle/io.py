@@ -172,7 +172,9 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
             try:
                 data = scipy.io.loadmat(path, squeeze_me=True)
             except NotImplementedError:
-                raise DataError(f"{path}: MATLAB v7.3 (HDF5) files are not supported; save with -v7") from None
+                raise DataError(
+                    f"{path}: MATLAB v7.3 (HDF5) files are not supported; save with -v7"
+                ) from None
             return {k: np.atleast_1d(np.asarray(v)) for k, v in data.items() if not k.startswith("__")}
         if suffix == ".tdms":
             from nptdms import TdmsFile
@@ -202,7 +204,11 @@ def _numeric(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
     bad = np.flatnonzero(~np.isfinite(values))
     if bad.size:
         row = int(bad[0])
-        what = "empty or NaN" if pd.isna(pd.Series(np.ravel(raw)).iloc[row]) else f"not a number ({np.ravel(raw)[row]!r})"
+        what = (
+            "empty or NaN"
+            if pd.isna(pd.Series(np.ravel(raw)).iloc[row])
+            else f"not a number ({np.ravel(raw)[row]!r})"
+        )
         raise DataError(f"{path}: channel {name!r}, row {row + 1}: {what}")
     return values
 
@@ -246,8 +252,10 @@ def read_recording(
     cols = _columns_from_file(path)
     wanted = channels or [c for c in ("motor_current", "generator_current") if c in cols]
     if not wanted:
-        raise DataError(f"{path}: no channel selected and no motor_current/generator_current column "
-                        f"(columns: {', '.join(k for k in cols if not k.startswith('__'))})")
+        raise DataError(
+            f"{path}: no channel selected and no motor_current/generator_current column "
+            f"(columns: {', '.join(k for k in cols if not k.startswith('__'))})"
+        )
     for name in [*wanted, *(c for c in (angle_column, tacho_column) if c)]:
         if name not in cols:
             avail = ", ".join(k for k in cols if not k.startswith("__"))
@@ -268,8 +276,10 @@ def read_recording(
             jitter = np.abs(steps - dt) > 1e-3 * dt
             if np.any(jitter):
                 row = int(np.flatnonzero(jitter)[0]) + 2
-                raise DataError(f"{path}: channel {time_column!r}, row {row}: non-uniform sampling "
-                                f"(step {steps[row - 2]:.6g} s against {dt:.6g} s); resample first")
+                raise DataError(
+                    f"{path}: channel {time_column!r}, row {row}: non-uniform sampling "
+                    f"(step {steps[row - 2]:.6g} s against {dt:.6g} s); resample first"
+                )
             fs = 1.0 / dt
         elif "__wf_increment__" in cols:
             fs = 1.0 / float(cols["__wf_increment__"][0])

@@ -68,8 +68,14 @@ LOCATIONS = {
 
 
 def defect_families(
-    sun_teeth: int, planet_teeth: int, ring_teeth: int, n_planets: int, carrier_hz: float,
-    harmonics: int = 3, mesh_harmonics: int = 2, sidebands: int = 3,
+    sun_teeth: int,
+    planet_teeth: int,
+    ring_teeth: int,
+    n_planets: int,
+    carrier_hz: float,
+    harmonics: int = 3,
+    mesh_harmonics: int = 2,
+    sidebands: int = 3,
 ) -> dict[str, dict]:
     """Characteristic frequency of each defect location, its harmonics, and its sideband family
     ``l·f_m + k·f_d`` around the first mesh harmonics (physics-notes §6: a torsional model shows a

@@ -497,7 +497,9 @@ def tsa(x: ArrayLike, angle: ArrayLike, samples_per_rev: int = 512, revolutions:
     block = 2 * np.pi * revolutions
     n_blocks = int((a[-1] - a[0]) // block)
     if n_blocks < 1:
-        raise ValueError(f"the record covers {(a[-1] - a[0]) / (2 * np.pi):.3g} revolutions, fewer than one block")
+        raise ValueError(
+            f"the record covers {(a[-1] - a[0]) / (2 * np.pi):.3g} revolutions, fewer than one block"
+        )
     m = samples_per_rev * revolutions
     grid = a[0] + np.arange(n_blocks * m) * (block / m)
     resampled = np.interp(grid, a, v).reshape(n_blocks, m)
@@ -510,12 +512,18 @@ def _order_mask(n: int, orders: ArrayLike, revolutions: int, width: int = 0) -> 
         k = int(round(float(o) * revolutions))
         lo, hi = max(k - width, 0), min(k + width, mask.size - 1)
         if 0 <= k < mask.size:
-            mask[lo:hi + 1] = True
+            mask[lo : hi + 1] = True
     return mask
 
 
-def gear_signals(ta: ArrayLike, mesh_order: float, shaft_harmonics: int = 3, mesh_harmonics: int = 3,
-                 sidebands: int = 1, revolutions: int = 1) -> dict[str, np.ndarray]:
+def gear_signals(
+    ta: ArrayLike,
+    mesh_order: float,
+    shaft_harmonics: int = 3,
+    mesh_harmonics: int = 3,
+    sidebands: int = 1,
+    revolutions: int = 1,
+) -> dict[str, np.ndarray]:
     """Regular, residual and difference signals of a TSA (MathWorks tsaregular/tsaresidual/
     tsadifference semantics, stated here because their defaults are unconfirmed):
 
@@ -529,7 +537,9 @@ def gear_signals(ta: ArrayLike, mesh_order: float, shaft_harmonics: int = 3, mes
     mesh = [h * mesh_order for h in range(1, mesh_harmonics + 1)]
     shafts = list(range(1, shaft_harmonics + 1))
     keep = _order_mask(a.size, [*shafts, *mesh], revolutions)
-    side = _order_mask(a.size, [m + k for m in mesh for k in range(-sidebands, sidebands + 1) if k], revolutions)
+    side = _order_mask(
+        a.size, [m + k for m in mesh for k in range(-sidebands, sidebands + 1) if k], revolutions
+    )
     regular = np.fft.irfft(np.where(keep, spec, 0), n=a.size)
     residual = np.fft.irfft(np.where(keep, 0, spec), n=a.size)
     difference = np.fft.irfft(np.where(keep | side, 0, spec), n=a.size)
@@ -549,8 +559,9 @@ class NA4State:
     variances: list[float] = field(default_factory=list)
 
 
-def gear_indicators(ta: ArrayLike, mesh_order: float, state: NA4State | None = None,
-                    revolutions: int = 1) -> dict[str, float]:
+def gear_indicators(
+    ta: ArrayLike, mesh_order: float, state: NA4State | None = None, revolutions: int = 1
+) -> dict[str, float]:
     """FM0, FM4, M6A, M8A, NA4 and ER of a TSA (Zakrajsek, Handschuh & Decker 1994; Lebold et al.
     2000):
 
@@ -572,8 +583,11 @@ def gear_indicators(ta: ArrayLike, mesh_order: float, state: NA4State | None = N
     a = _real_1d(ta, "ta")
     sig = gear_signals(a, mesh_order, revolutions=revolutions)
     spec = np.abs(np.fft.rfft(a - a.mean())) * 2 / a.size
-    mesh_amp = sum(spec[int(round(h * mesh_order * revolutions))] for h in range(1, 4)
-                   if int(round(h * mesh_order * revolutions)) < spec.size)
+    mesh_amp = sum(
+        spec[int(round(h * mesh_order * revolutions))]
+        for h in range(1, 4)
+        if int(round(h * mesh_order * revolutions)) < spec.size
+    )
     r = sig["residual"]
     state = state if state is not None else NA4State()
     state.variances.append(float(np.var(r)))
@@ -586,5 +600,6 @@ def gear_indicators(ta: ArrayLike, mesh_order: float, state: NA4State | None = N
         "M8A": _moment_ratio(d, 8),
         "NA4": float(np.mean((r - r.mean()) ** 4) / mean_var**2) if mean_var > 0 else math.nan,
         "ER": float(np.sqrt(np.mean(d * d)) / np.sqrt(np.mean(sig["regular"] ** 2)))
-        if np.any(sig["regular"]) else math.nan,
+        if np.any(sig["regular"])
+        else math.nan,
     }

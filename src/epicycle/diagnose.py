@@ -1,0 +1,578 @@
+"""Diagnosis from machine currents: detect a gear defect, locate it, estimate its size.
+
+Method (every step is a stated convention):
+
+1. **Operating point.** The carrier frequency ``f_c`` comes from a carrier angle when the record
+   has one (mean slope), else from the strongest mesh line of the currents within ±20 % of the
+   nominal: the lowest mesh harmonic that reaches the rotational response (``l·Z_s ≡ 0 mod N``).
+2. **Families.** For each location (sun, planet, ring) the lines ``k·f_d`` (k = 1…4) and the
+   sidebands ``l·f_m + k·f_d`` (l = 1, 2; k = ±1…±3), where f_d is the location's defect frequency
+   (physics-notes §6). Lines within two frequency bins of a mesh harmonic, of a line of another
+   location, or of a line the healthy baseline already carries are dropped: they cannot tell the
+   locations apart.
+3. **Statistic.** Each line's power (leakage-corrected, :func:`epicycle.signal.amplitude_at`
+   convention) is divided by the local noise floor (median of the power spectral density over
+   ±40 bins, lines excluded), and summed over the family and the current channels: ``T_L``.
+4. **Threshold.** ``T_L`` under "no defect" is simulated: the same analysis on white Gaussian
+   noise of the record's length, ``realizations`` times; the threshold is the (1 − α/3) quantile
+   per location (Bonferroni over the three locations), so the stated false-alarm rate α holds for
+   the decision "some location exceeds" (checked on fresh healthy records by a test).
+5. **Location.** The location with the largest ``T_L/threshold_L``, among those above threshold.
+   Which planet: reported only when identifiable; in current signals of this torsional model the
+   planets act through the same shafts, so the report says why it cannot tell.
+6. **Severity.** A model-based inverse (in the spirit of Park et al. 2016): the configured model at
+   the estimated speed is simulated with an equivalent spall on the located gear; the spall depth
+   is scaled until the simulated family's excess line power matches the measured one
+   (``P ∝ depth²`` for small defects, refined once), and an interval follows from the noise's
+   spread of the measured excess power.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import DataError
+
+LOCATIONS = ("sun", "planet", "ring")
+_BASE = {"sun": "sun_local", "planet": "planet_local", "ring": "ring_local"}
+_CHANNELS = ("motor_current", "generator_current")
+
+
+@dataclass(frozen=True)
+class DiagnosisSettings:
+    """Analysis settings (the defaults are the documented conventions)."""
+
+    false_alarm_rate: float = 0.01
+    harmonics: int = 4
+    mesh_harmonics: int = 2
+    sidebands: int = 3
+    realizations: int = 200
+    seed: int = 0
+    severity_duration: float | None = None  # s of model time per severity run; default from f_d
+
+
+@dataclass
+class DiagnosisResult:
+    """Outcome of :func:`diagnose`, with everything that led to it."""
+
+    detected: bool
+    location: str | None
+    planet: int | None
+    planet_reason: str
+    severity: float | None
+    severity_interval: tuple[float, float] | None
+    severity_kind: str
+    statistics: dict[str, float]
+    thresholds: dict[str, float]
+    carrier_hz: float
+    speed_source: str
+    indicators: dict[str, Any] = field(default_factory=dict)
+    settings: DiagnosisSettings = field(default_factory=DiagnosisSettings)
+    source: str = ""
+    families: dict[str, list[float]] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "detected": self.detected,
+            "location": self.location,
+            "planet": self.planet,
+            "planet_reason": self.planet_reason,
+            "severity": self.severity,
+            "severity_interval": list(self.severity_interval) if self.severity_interval else None,
+            "severity_kind": self.severity_kind,
+            "false_alarm_rate": self.settings.false_alarm_rate,
+            "statistics": self.statistics,
+            "thresholds": self.thresholds,
+            "carrier_hz": self.carrier_hz,
+            "speed_source": self.speed_source,
+            "indicators": self.indicators,
+            "source": self.source,
+        }
+
+    def to_markdown(self) -> str:
+        lines = [f"# Diagnosis of {self.source}", ""]
+        verdict = f"**defect detected on the {self.location}**" if self.detected else "**no defect detected**"
+        lines += [f"{verdict} at a false-alarm rate of {100 * self.settings.false_alarm_rate:g} %.", ""]
+        lines += [f"Carrier {self.carrier_hz:.5g} Hz ({self.speed_source}).", ""]
+        lines += ["| location | statistic T | threshold | T/threshold |", "|---|---|---|---|"]
+        for loc in LOCATIONS:
+            t, thr = self.statistics[loc], self.thresholds[loc]
+            lines.append(f"| {loc} | {t:.4g} | {thr:.4g} | {t / thr:.3g} |")
+        lines.append("")
+        if self.detected:
+            lines.append(f"Planet: {self.planet if self.planet else 'not identified'} — {self.planet_reason}")
+            if self.severity is not None:
+                lo, hi = self.severity_interval
+                lines.append(
+                    f"Severity ({self.severity_kind}): {self.severity:.3g} (95 % interval "
+                    f"{lo:.3g} – {hi:.3g})."
+                )
+        lines += ["", "Indicators:", ""]
+        for ch, table in self.indicators.items():
+            lines.append(
+                f"- {ch}: " + ", ".join(f"{k} {v:.4g}" for k, v in table.items() if isinstance(v, float))
+            )
+        return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- analysis pieces
+def _decimate(x: np.ndarray, fs: float, f_max: float) -> tuple[np.ndarray, float]:
+    """Low-pass and down-sample to about 4·f_max (scipy FIR decimation, zero phase)."""
+    from scipy.signal import decimate
+
+    q = int(fs // (4 * f_max))
+    y, rate = np.asarray(x, dtype=float), fs
+    while q > 1:
+        step = min(q, 10)
+        y = decimate(y, step, ftype="fir", zero_phase=True)
+        rate /= step
+        q = int(rate // (4 * f_max))
+    return y, rate
+
+
+def _psd(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.signal import periodogram
+
+    return periodogram(x, fs=fs, window="hann", detrend="constant", scaling="density")
+
+
+def _floors(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
+    """Local noise floor (PSD, units²/Hz) at each line: mean over ±40 bins outside the guard."""
+    df = f[1] - f[0]
+    w = np.where(guard, 0.0, p)
+    c = np.where(guard, 0.0, 1.0)
+    cs_w, cs_c = np.r_[0.0, np.cumsum(w)], np.r_[0.0, np.cumsum(c)]
+    idx = np.clip(np.rint(lines / df).astype(int), 2, f.size - 3)
+    lo, hi = np.maximum(idx - 40, 1), np.minimum(idx + 41, f.size)
+    count = cs_c[hi] - cs_c[lo]
+    return np.where(count > 8, (cs_w[hi] - cs_w[lo]) / np.maximum(count, 1), np.mean(p[1:]))
+
+
+def _lobes(f: np.ndarray, p: np.ndarray, lines: np.ndarray) -> np.ndarray:
+    """Power in the ±2-bin Hann lobe of each line, units² (leakage-corrected line power)."""
+    df = f[1] - f[0]
+    idx = np.clip(np.rint(lines / df).astype(int), 2, f.size - 3)
+    return (p[idx - 2] + p[idx - 1] + p[idx] + p[idx + 1] + p[idx + 2]) * df
+
+
+def _line_stats(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
+    """Noise-normalised power at each line: lobe power over the noise expected in the lobe."""
+    noise = 5 * _floors(f, p, lines, guard) * (f[1] - f[0])
+    return _lobes(f, p, lines) / np.maximum(noise, 1e-300)
+
+
+def _excess_power(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> float:
+    """Σ over the lines of (lobe power − the noise expected in the lobe), units², floored at 0."""
+    noise = 5 * _floors(f, p, lines, guard) * (f[1] - f[0])
+    return float(np.sum(np.clip(_lobes(f, p, lines) - noise, 0, None)))
+
+
+def _families(config, f_c: float, fs: float, resolution: float, settings: DiagnosisSettings):
+    from .kinematics import fault_frequencies
+
+    gs = config.gear_set
+    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, f_c)
+    f_m = ff["mesh"]
+    raw = {}
+    for loc in LOCATIONS:
+        f_d = ff[_BASE[loc]]
+        lines = [k * f_d for k in range(1, settings.harmonics + 1)]
+        lines += [
+            lm * f_m + k * f_d
+            for lm in range(1, settings.mesh_harmonics + 1)
+            for k in range(-settings.sidebands, settings.sidebands + 1)
+            if k
+        ]
+        raw[loc] = np.array([x for x in lines if 2 * resolution < x < 0.45 * fs])
+    mesh = np.array([lm * f_m for lm in range(1, settings.mesh_harmonics + 4)])
+    tol = 2.5 * resolution
+    out = {}
+    for loc, lines in raw.items():
+        others = np.concatenate([v for k, v in raw.items() if k != loc] + [mesh])
+        keep = [x for x in lines if np.min(np.abs(others - x)) > tol]
+        out[loc] = np.array(keep)
+    return out, ff
+
+
+def _guard(f: np.ndarray, families: dict[str, np.ndarray], ff: dict, resolution: float) -> np.ndarray:
+    marks = np.concatenate([*families.values(), [h * ff["mesh"] for h in range(1, 8)]])
+    g = np.zeros(f.size, dtype=bool)
+    for x in marks:
+        g |= np.abs(f - x) <= 3 * resolution
+    return g
+
+
+def estimate_carrier_hz(recording, config) -> tuple[float, str]:
+    """Carrier frequency from the carrier angle, or from the mesh line of the currents."""
+    from .kinematics import rotational_harmonics
+
+    if recording.carrier_angle is not None:
+        a = recording.carrier_angle
+        return float((a[-1] - a[0]) / (2 * math.pi) / ((a.size - 1) / recording.fs)), "carrier angle"
+    w_in = config.nominal_input_speed
+    if w_in is None:
+        raise DataError(
+            f"{recording.source}: no carrier angle and no nominal speed in the configuration "
+            "to search the mesh line (set model.nominal_input_speed)"
+        )
+    from .kinematics import report
+
+    rep = report(config)
+    f_m_nom = rep.frequencies_hz["mesh"]
+    gs = config.gear_set
+    harm = (rotational_harmonics(gs.sun_teeth, gs.n_planets, 6) or [1])[0]
+    f, p = np.zeros(1), np.zeros(1)
+    for name, x in recording.channels.items():
+        if np.ptp(x) > 0:
+            fi, pi = _psd(x, recording.fs)
+            f, p = fi, (pi if p.size == 1 else p + pi)
+    if p.size == 1:
+        raise DataError(f"{recording.source}: every selected channel is constant")
+    band = (f > 0.8 * harm * f_m_nom) & (f < 1.2 * harm * f_m_nom)
+    if not band.any():
+        raise DataError(f"{recording.source}: sample rate too low for the mesh frequency {f_m_nom:.4g} Hz")
+    k = np.flatnonzero(band)[np.argmax(p[band])]
+    if 0 < k < p.size - 1:  # parabolic refinement on log power
+        y0, y1, y2 = np.log(p[k - 1 : k + 2] + 1e-300)
+        k = k + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
+    f_line = float(k * (f[1] - f[0]))
+    return f_line / harm / gs.ring_teeth, f"mesh line ×{harm} of the currents"
+
+
+def _null_thresholds(
+    n_samples: int, fs: float, families, guard_fn, n_channels: int, settings: DiagnosisSettings
+) -> dict[str, float]:
+    """(1 − α/3) quantile of each location's statistic on white Gaussian noise of the same length,
+    from a gamma distribution fitted (moments) to ``settings.realizations`` simulated values."""
+    from scipy.stats import gamma
+
+    rng = np.random.default_rng(settings.seed)
+    stats = {loc: np.zeros(settings.realizations) for loc in LOCATIONS}
+    f = np.fft.rfftfreq(n_samples, 1 / fs)
+    guard = guard_fn(f)
+    for r in range(settings.realizations):
+        for _ in range(n_channels):
+            fr, p = _psd(rng.normal(size=n_samples), fs)
+            for loc in LOCATIONS:
+                if families[loc].size:
+                    stats[loc][r] += float(np.sum(_line_stats(fr, p, families[loc], guard)))
+    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
+    out = {}
+    for loc in LOCATIONS:
+        v = stats[loc]
+        if not families[loc].size or v.var() <= 0:
+            out[loc] = math.inf
+            continue
+        shape, scale = v.mean() ** 2 / v.var(), v.var() / v.mean()
+        out[loc] = float(gamma.ppf(q, shape, scale=scale))
+    return out
+
+
+def analyse(
+    recording,
+    config,
+    settings: DiagnosisSettings | None = None,
+    carrier_hz: float | None = None,
+    baseline=None,
+    thresholds: dict[str, float] | None = None,
+    families: dict[str, np.ndarray] | None = None,
+) -> dict[str, Any]:
+    """Statistics, thresholds and indicators of a record (steps 1–4 of the module docstring)."""
+    settings = settings or DiagnosisSettings()
+    if carrier_hz is None:
+        carrier_hz, source = estimate_carrier_hz(recording, config)
+    else:
+        source = "given"
+    chans = {k: v for k, v in recording.channels.items() if np.ptp(v) > 0}
+    if not chans:
+        raise DataError(f"{recording.source}: every selected channel is constant")
+    gs = config.gear_set
+    f_m = gs.ring_teeth * carrier_hz
+    f_max = (settings.mesh_harmonics + 0.6) * f_m
+    dec = {k: _decimate(v, recording.fs, f_max) for k, v in chans.items()}
+    rate = next(iter(dec.values()))[1]
+    n = next(iter(dec.values()))[0].size
+    resolution = rate / n
+    computed, ff = _families(config, carrier_hz, rate, resolution, settings)
+    families = computed if families is None else {k: np.asarray(v, dtype=float) for k, v in families.items()}
+    lowest = min(ff[_BASE[loc]] for loc in LOCATIONS)
+    if recording.duration < 5 / lowest:
+        raise DataError(
+            f"{recording.source}: record of {recording.duration:.3g} s holds fewer than 5 periods "
+            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s"
+        )
+    spectra = {k: _psd(x, rate) for k, (x, _) in dec.items()}
+    f0 = next(iter(spectra.values()))[0]
+    guard = _guard(f0, families, ff, resolution)
+    if baseline is not None:  # drop lines the healthy machine carries at a level the noise would not hide
+        for k, xb in baseline.channels.items():
+            if k not in dec:
+                continue
+            fb, pb = _psd(_decimate(xb, baseline.fs, f_max)[0], rate)
+            f, p = spectra[k]
+            for loc in LOCATIONS:
+                if families[loc].size:
+                    lines = families[loc]
+                    noise = 5 * _floors(f, p, lines, guard) * (f[1] - f[0])
+                    noise_b = (
+                        5 * _floors(fb, pb, lines, _guard(fb, families, ff, resolution)) * (fb[1] - fb[0])
+                    )
+                    lobe_b = _lobes(fb, pb, lines)
+                    # a line the healthy machine carries: significant in the baseline and not small
+                    # against the record's noise
+                    carried = (lobe_b > 10 * noise_b) & (lobe_b - noise_b > 0.5 * noise)
+                    families[loc] = lines[~carried]
+        guard = _guard(f0, families, ff, resolution)
+
+    def guard_fn(f):
+        return _guard(f, families, ff, resolution)
+
+    stats = dict.fromkeys(LOCATIONS, 0.0)
+    excess = dict.fromkeys(LOCATIONS, 0.0)
+    indicators: dict[str, Any] = {}
+    from .signal import ripple, thd, thd_given
+
+    for k, (x, _) in dec.items():
+        f, p = spectra[k]
+        g = guard
+        for loc in LOCATIONS:
+            if families[loc].size:
+                stats[loc] += float(np.sum(_line_stats(f, p, families[loc], g)))
+                excess[loc] += _excess_power(f, p, families[loc], g)
+        raw = chans[k]
+        rp = ripple(raw)
+        ind = {
+            "ripple std/mean": rp.ripple_ratio,
+            "peak-to-peak": rp.peak_to_peak,
+            "kurtosis": rp.kurtosis,
+            "crest factor": rp.crest_factor,
+            "THD % (MATLAB thd)": thd(x, rate).percent,
+            "THD % about f_mesh (harmonics 2-6)": thd_given(x, rate, f_m, window="hann").percent
+            if 6 * f_m < rate / 2
+            else math.nan,
+        }
+        for loc in LOCATIONS:
+            ind[f"{loc} family excess power"] = excess[loc]
+        if recording.carrier_angle is not None:
+            from .signal import gear_indicators, tsa
+
+            ta = tsa(raw, recording.carrier_angle, samples_per_rev=max(256, 8 * gs.ring_teeth))
+            ind.update({f"TSA {name}": val for name, val in gear_indicators(ta, gs.ring_teeth).items()})
+        indicators[k] = ind
+    if thresholds is None:
+        thresholds = _null_thresholds(n, rate, families, guard_fn, len(dec), settings)
+    return {
+        "statistics": stats,
+        "thresholds": thresholds,
+        "excess": excess,
+        "indicators": indicators,
+        "families": families,
+        "carrier_hz": carrier_hz,
+        "speed_source": source,
+        "frequencies": ff,
+        "rate": rate,
+        "n": n,
+    }
+
+
+def config_at_speed(config, carrier_hz: float):
+    """The configuration adjusted so its steady carrier frequency is ``carrier_hz``."""
+    from .geometry import derive_geometry
+    from .machines import operating_point
+    from .model import build_model
+
+    g = derive_geometry(config.gear_set, literal=config.model.paper_literal)
+    w_c = 2 * math.pi * carrier_hz
+    w_in = w_c if config.model.drive == "carrier" else w_c * g.ratio
+    sets: dict[str, Any] = {"model.nominal_input_speed": w_in, "solver.initial_state": "operating_point"}
+    if config.controller.enabled:
+        sets["controller.set_point"] = w_in
+    else:
+        op = operating_point(config, build_model(config))
+        scale = w_in / op.input_speed
+        if config.motor.kind == "torque":
+            sets["motor.torque"] = config.motor.torque * scale
+        else:
+            sets["motor.voltage"] = config.motor.voltage * scale
+    return config.with_overrides(sets)
+
+
+def equivalent_spall(config, location: str, depth: float):
+    """The configuration with an equivalent spall of ``depth`` on the located gear."""
+    from .config import Spall
+
+    d = (
+        Spall(gear="planet", planet=1, tooth=1, flank="sun", depth=depth)
+        if location == "planet"
+        else Spall(gear=location, tooth=1, depth=depth)
+    )
+    return config.model_copy(update={"defects": (d,)})
+
+
+def _simulated_recording(config, duration: float, fs: float, channels):
+    from .io import Recording
+    from .simulation import simulate
+
+    res = simulate(config, duration, fs)
+    return Recording("model", res.fs, {k: res[k] for k in channels})
+
+
+def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | None = None) -> DiagnosisResult:
+    """Detect, locate and size a gear defect from a record of machine currents.
+
+    Parameters
+    ----------
+    recording : Recording
+        The measured record (:func:`epicycle.io.read_recording`).
+    config : Config
+        The gearbox model (geometry, machines, nominal speed).
+    baseline : Recording, optional
+        A healthy record of the same machine; its lines are excluded from the families. Without
+        it the healthy model is simulated at the estimated speed for the same purpose.
+    settings : DiagnosisSettings, optional
+
+    Returns
+    -------
+    DiagnosisResult
+    """
+    import warnings
+
+    from .errors import GeometryWarning
+
+    with warnings.catch_warnings():  # derived configurations repeat the warnings already shown
+        warnings.simplefilter("ignore", GeometryWarning)
+        return _diagnose(recording, config, baseline, settings or DiagnosisSettings())
+
+
+def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
+    carrier_hz, source = estimate_carrier_hz(recording, config)
+    at_speed = config_at_speed(config.model_copy(update={"defects": ()}), carrier_hz)
+    gs = config.gear_set
+    from .kinematics import fault_frequencies
+
+    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
+    lowest = min(ff[_BASE[loc]] for loc in LOCATIONS)
+    sim_duration = settings.severity_duration or max(40 / lowest, 2.0)
+    sim_fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
+    chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
+    if baseline is None:
+        baseline = _simulated_recording(at_speed, sim_duration, sim_fs, chans)
+    a = analyse(recording, config, settings, carrier_hz, baseline)
+    ratios = {loc: a["statistics"][loc] / a["thresholds"][loc] for loc in LOCATIONS}
+    detected = any(r > 1 for r in ratios.values())
+    location = max(ratios, key=ratios.get) if detected else None
+    planet_reason = _planet_reason(config, recording)
+    severity = interval = None
+    if detected:
+        severity, interval = _severity(
+            recording, at_speed, location, a, settings, sim_duration, sim_fs, chans
+        )
+    return DiagnosisResult(
+        detected=detected,
+        location=location,
+        planet=None,
+        planet_reason=planet_reason,
+        severity=severity,
+        severity_interval=interval,
+        severity_kind="equivalent spall depth, m",
+        statistics=a["statistics"],
+        thresholds=a["thresholds"],
+        carrier_hz=carrier_hz,
+        speed_source=source,
+        indicators=a["indicators"],
+        settings=settings,
+        source=recording.source,
+        families={k: v.tolist() for k, v in a["families"].items()},
+    )
+
+
+def _planet_reason(config, recording) -> str:
+    gs = config.gear_set
+    if gs.n_planets == 1:
+        return "the set has one planet"
+    if gs.sun_teeth % gs.n_planets == 0:
+        return (
+            "not identifiable: the planets mesh in phase (Z_s/N is an integer), so a defect on any "
+            "planet produces the same current signature"
+        )
+    if recording.carrier_angle is None:
+        return (
+            "not identifiable from this signal: without a carrier angle reference the defect's "
+            "impacts cannot be related to the planets' positions"
+        )
+    return (
+        "not identified: the currents act through the sun and carrier shafts, which every planet "
+        "drives alike; the planets differ only in the mesh phase of their impacts, which this "
+        "diagnosis does not resolve"
+    )
+
+
+def _severity(recording, at_speed, location, analysis, settings, duration, fs, chans):
+    """Equivalent spall depth matching the measured excess family power, with a 95 % interval."""
+    from .io import Recording
+
+    measured = analysis["excess"][location]
+    if measured <= 0:
+        return None, None
+    static = _static_deflection(at_speed)
+    depth = 0.05 * static
+    for _ in range(3):
+        sim = _simulated_recording(equivalent_spall(at_speed, location, depth), duration, fs, chans)
+        a = analyse(
+            sim,
+            at_speed,
+            DiagnosisSettings(realizations=1),
+            analysis["carrier_hz"],
+            families=analysis["families"],
+        )
+        model = a["excess"][location]
+        if model <= 0:
+            return None, None
+        new = depth * math.sqrt(measured / model)
+        converged = abs(new / depth - 1) < 0.02
+        depth = new
+        if converged:
+            break
+    # spread of the measured excess power under the record's noise: resample the noise floor
+    rng = np.random.default_rng(settings.seed + 1)
+    spread = []
+    noise = {k: _noise_level(v, recording.fs) for k, v in recording.channels.items() if k in chans}
+    clean = _simulated_recording(
+        equivalent_spall(at_speed, location, depth), recording.duration, recording.fs, chans
+    )
+    for _ in range(20):
+        noisy = Recording(
+            "resample",
+            clean.fs,
+            {k: v + rng.normal(scale=noise[k], size=v.size) for k, v in clean.channels.items()},
+        )
+        e = analyse(
+            noisy,
+            at_speed,
+            DiagnosisSettings(realizations=1),
+            analysis["carrier_hz"],
+            families=analysis["families"],
+        )["excess"][location]
+        spread.append(max(e, 0.0))
+    # the estimate scales as sqrt(excess power): its relative spread under the record's noise
+    rel = np.sqrt(np.asarray(spread) / max(np.mean(spread), 1e-300))
+    lo, hi = np.quantile(rel, [0.025, 0.975])
+    return float(depth), (float(depth * min(lo, 1.0)), float(depth * max(hi, 1.0)))
+
+
+def _noise_level(x: np.ndarray, fs: float) -> float:
+    """Standard deviation of the white-noise part of a record (median PSD level × Nyquist band)."""
+    f, p = _psd(x, fs)
+    return float(math.sqrt(np.median(p[1:]) * fs / 2))
+
+
+def _static_deflection(config) -> float:
+    from .machines import operating_point
+    from .model import build_model
+
+    op = operating_point(config, build_model(config))
+    return max(abs(op.mesh_force) / min(config.mesh.sun_stiffness, config.mesh.ring_stiffness), 1e-7)
