@@ -226,7 +226,7 @@ def estimate_carrier_hz(recording, config) -> tuple[float, str]:
     gs = config.gear_set
     harm = (rotational_harmonics(gs.sun_teeth, gs.n_planets, 6) or [1])[0]
     f, p = np.zeros(1), np.zeros(1)
-    for name, x in recording.channels.items():
+    for _name, x in recording.channels.items():
         if np.ptp(x) > 0:
             fi, pi = _psd(x, recording.fs)
             f, p = fi, (pi if p.size == 1 else p + pi)
@@ -566,7 +566,7 @@ def _severity(recording, at_speed, location, analysis, settings, duration, fs, c
 
 def _noise_level(x: np.ndarray, fs: float) -> float:
     """Standard deviation of the white-noise part of a record (median PSD level × Nyquist band)."""
-    f, p = _psd(x, fs)
+    _f, p = _psd(x, fs)
     return float(math.sqrt(np.median(p[1:]) * fs / 2))
 
 

@@ -509,7 +509,7 @@ def tsa(x: ArrayLike, angle: ArrayLike, samples_per_rev: int = 512, revolutions:
 def _order_mask(n: int, orders: ArrayLike, revolutions: int, width: int = 0) -> np.ndarray:
     mask = np.zeros(n // 2 + 1, dtype=bool)
     for o in np.atleast_1d(orders):
-        k = int(round(float(o) * revolutions))
+        k = round(float(o) * revolutions)
         lo, hi = max(k - width, 0), min(k + width, mask.size - 1)
         if 0 <= k < mask.size:
             mask[lo : hi + 1] = True
@@ -584,9 +584,9 @@ def gear_indicators(
     sig = gear_signals(a, mesh_order, revolutions=revolutions)
     spec = np.abs(np.fft.rfft(a - a.mean())) * 2 / a.size
     mesh_amp = sum(
-        spec[int(round(h * mesh_order * revolutions))]
+        spec[round(h * mesh_order * revolutions)]
         for h in range(1, 4)
-        if int(round(h * mesh_order * revolutions)) < spec.size
+        if round(h * mesh_order * revolutions) < spec.size
     )
     r = sig["residual"]
     state = state if state is not None else NA4State()
