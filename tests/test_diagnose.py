@@ -1,0 +1,156 @@
+"""Diagnosis: detection with a calibrated false-alarm rate, localisation, severity, bad data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from epicycle import DataError, load_preset, simulate
+from epicycle.cli import main
+from epicycle.config import Spall
+from epicycle.diagnose import DiagnosisSettings, analyse, diagnose
+from epicycle.io import Recording, read_recording
+
+SNR_DB = 20.0
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_preset("paper", {"solver.initial_state": "operating_point"})
+
+
+def _noisy(res, rng, snr=SNR_DB, channels=("motor_current", "generator_current")):
+    """White noise at an SNR relative to the AC (ripple) RMS of each current."""
+    out = {}
+    for k in channels:
+        x = res[k]
+        out[k] = x + rng.normal(scale=np.std(x) / 10 ** (snr / 20), size=x.size)
+    return Recording("test", res.fs, out)
+
+
+@pytest.fixture(scope="module")
+def healthy_run(paper):
+    return simulate(paper, 20.0, 2000.0)
+
+
+def test_threshold_keeps_its_false_alarm_rate_on_fresh_noise(paper, healthy_run):
+    far = 0.1
+    settings = DiagnosisSettings(false_alarm_rate=far, realizations=400, seed=11)
+    rng = np.random.default_rng(2024)  # records the calibration never saw
+    first = analyse(_noisy(healthy_run, rng), paper, settings)
+    alarms, trials = 0, 150
+    for _ in range(trials):
+        a = analyse(
+            _noisy(healthy_run, rng),
+            paper,
+            settings,
+            carrier_hz=first["carrier_hz"],
+            thresholds=first["thresholds"],
+            families=first["families"],
+        )
+        alarms += any(a["statistics"][loc] > a["thresholds"][loc] for loc in a["statistics"])
+    # binomial(150, 0.1): mean 15, 99.9 % of outcomes within [4, 29]
+    assert 4 <= alarms <= 29, alarms
+
+
+@pytest.mark.parametrize(
+    "defect",
+    [
+        Spall(gear="sun", tooth=5, depth=8e-6),
+        Spall(gear="planet", planet=2, tooth=11, depth=15e-6),
+        Spall(gear="ring", tooth=40, depth=8e-6),
+    ],
+    ids=lambda d: d.gear,
+)
+def test_detects_locates_and_sizes(paper, defect):
+    run = simulate(paper.model_copy(update={"defects": (defect,)}), 30.0, 4000.0)
+    res = diagnose(_noisy(run, np.random.default_rng(7)), paper)
+    assert res.detected and res.location == defect.gear
+    assert res.severity == pytest.approx(defect.depth, rel=0.25)
+    lo, hi = res.severity_interval
+    assert lo <= res.severity <= hi
+    assert res.planet is None and "not identifiable" in res.planet_reason  # 18 teeth, 3 planets: in phase
+    assert {"detected", "location", "planet", "severity", "severity_interval", "indicators"} <= set(
+        res.as_dict()
+    )
+
+
+def test_healthy_record_is_not_flagged(paper, healthy_run):
+    res = diagnose(_noisy(healthy_run, np.random.default_rng(99)), paper)
+    assert not res.detected and res.location is None and res.severity is None
+
+
+def test_tsa_indicators_with_a_carrier_angle(paper):
+    run = simulate(
+        paper.model_copy(update={"defects": (Spall(gear="ring", tooth=3, depth=8e-6),)}), 20.0, 4000.0
+    )
+    rec = _noisy(run, np.random.default_rng(3))
+    rec = Recording(rec.source, rec.fs, rec.channels, run["carrier_angle"])
+    res = diagnose(rec, paper)
+    ind = res.indicators["generator_current"]
+    assert {"TSA FM0", "TSA FM4", "TSA M6A", "TSA M8A", "TSA NA4", "TSA ER"} <= set(ind)
+    assert res.speed_source == "carrier angle" and res.location == "ring"
+
+
+def _write(path, text):
+    path.write_text(text, "utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("time,generator_current\n0,1\n0.1,2\n", "missing channel 'motor_current'"),
+        ("time,motor_current\n0,1\n0.1,x\n0.2,1\n", "channel 'motor_current', row 2: not a number"),
+        ("time,motor_current\n0,1\n0.1,\n0.2,1\n", "channel 'motor_current', row 2: empty or NaN"),
+        ("time,motor_current\n0,1\n0.2,2\n0.1,1\n", "channel 'time', row 3: time does not increase"),
+        ("time,motor_current\n0,1\n0.1,2\n0.25,1\n0.35,2\n", "row 3: non-uniform sampling"),
+    ],
+)
+def test_bad_data_errors(tmp_path, content, message):
+    path = _write(tmp_path / "rec.csv", content)
+    with pytest.raises(DataError, match=message):
+        read_recording(path, channels=["motor_current"])
+
+
+def test_short_record_and_cli_errors(tmp_path, capsys, paper):
+    run = simulate(paper, 1.0, 2000.0)
+    short = tmp_path / "short.parquet"
+    run.save(short)
+    with pytest.raises(DataError, match="fewer than 5 periods"):
+        diagnose(read_recording(short), paper)
+    report = tmp_path / "diag.md"
+    code = main(["diagnose", str(short), "--preset", "paper", "--out", str(report)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith("error:") and "fewer than 5 periods" in err[-1]
+    assert not report.exists()  # nothing written
+    bad = _write(tmp_path / "bad.csv", "time,motor_current\n0,1\n0.1,x\n")
+    code = main(["diagnose", str(bad), "--preset", "paper", "--channels", "motor_current"])
+    assert code == 2 and "row 2" in capsys.readouterr().err
+    code = main(["diagnose", str(tmp_path / "none.csv"), "--preset", "paper"])
+    assert code == 2 and "file not found" in capsys.readouterr().err
+
+
+def test_reads_mat_and_tdms(tmp_path):
+    import scipy.io
+    from nptdms import ChannelObject, TdmsWriter
+
+    t = np.arange(1000) / 1000.0
+    x = np.sin(2 * np.pi * 5 * t)
+    scipy.io.savemat(tmp_path / "r.mat", {"time": t, "generator_current": x})
+    rec = read_recording(tmp_path / "r.mat", channels=["generator_current"])
+    assert rec.fs == pytest.approx(1000.0) and np.allclose(rec["generator_current"], x)
+    with TdmsWriter(tmp_path / "r.tdms") as w:
+        w.write_segment(
+            [ChannelObject("currents", "generator_current", x, properties={"wf_increment": 0.001})]
+        )
+    rec = read_recording(tmp_path / "r.tdms", channels=["currents/generator_current"])
+    assert rec.fs == pytest.approx(1000.0) and np.allclose(rec["currents/generator_current"], x)
+    t3 = np.arange(3000) / 1000.0
+    pulses = (np.mod(t3 * 2.5, 1.0) < 0.05).astype(float)  # 2.5 carrier revolutions per second
+    np.savetxt(
+        tmp_path / "p.csv", np.c_[t3, np.sin(t3), pulses], delimiter=",", header="time,i,tacho", comments=""
+    )
+    rec = read_recording(tmp_path / "p.csv", channels=["i"], tacho_column="tacho")
+    slope = np.polyfit(t3, rec.carrier_angle, 1)[0]
+    assert slope == pytest.approx(2 * np.pi * 2.5, rel=1e-3)
