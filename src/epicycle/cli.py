@@ -425,6 +425,47 @@ def diagnose_cmd(
         out.print(f"wrote {out_path}")
 
 
+# ---------------------------------------------------------------------------- study
+study_app = typer.Typer(no_args_is_help=True, help="Studies over many simulated cases.")
+app.add_typer(study_app, name="study")
+
+
+@study_app.command("detectability")
+def study_detectability(
+    preset: Annotated[str, typer.Option("--preset", "-p", help="bundled preset")] = "paper",
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="folder for the table and figures")] = Path(
+        "out/detectability"
+    ),
+    realizations: Annotated[int, typer.Option(help="noise realizations per case")] = 40,
+    sizes: Annotated[int, typer.Option(help="defect sizes per type")] = 5,
+    snr: Annotated[str, typer.Option(help="comma-separated SNRs, dB")] = "10,20,30",
+    types: Annotated[str, typer.Option(help="defect types: spall,crack")] = "spall,crack",
+    as_json: JsonOpt = False,
+) -> None:
+    """ROC/AUC of the current indicators against defect size and SNR, and detection limits."""
+    from .errors import ConfigError
+    from .study import TYPES, detectability
+
+    try:
+        snrs = tuple(float(x) for x in snr.split(","))
+    except ValueError:
+        raise ConfigError(f"--snr {snr!r}: expected numbers in dB, e.g. 10,20,30") from None
+    kinds = tuple(t.strip() for t in types.split(",") if t.strip())
+    bad = [k for k in kinds if k not in TYPES]
+    if bad or not kinds:
+        raise ConfigError(f"--types: unknown type {bad[0] if bad else types!r} (spall, crack)")
+    if realizations < 10 or sizes < 2:
+        raise ConfigError("--realizations must be ≥ 10 and --sizes ≥ 2")
+    _load(None, preset, None)  # validates the preset name with the usual message
+    res = detectability(preset, snrs, sizes, kinds, realizations=realizations)
+    paths = res.save(out_dir)
+    if as_json:
+        sys.stdout.write(json.dumps(res.as_dict(), indent=2) + "\n")
+        return
+    out.print(res.table_markdown())
+    out.print(f"wrote {paths['report']}")
+
+
 # ---------------------------------------------------------------------------- reproduce
 reproduce_app = typer.Typer(no_args_is_help=True, help="Reproduce published experiments.")
 app.add_typer(reproduce_app, name="reproduce")

@@ -1,0 +1,119 @@
+"""Diagnosis speed and accuracy on held-out simulated cases.
+
+    python benchmarks/bench_diagnosis.py            # 24 defect + 24 healthy cases, 60 s at 10 kHz
+    python benchmarks/bench_diagnosis.py --cases 6  # quicker
+
+Held-out cases use seeds 10 000 and up, which no test or tuning uses: random location (sun,
+planet, ring), tooth and planet, spall depth log-uniform in a range above the detection limit that
+`epicycle study detectability` measures for this preset, input speed uniform within ±10 % of
+nominal, white noise at 20 dB SNR (relative to each current's ripple RMS). Reported: gear-type
+localisation rate, share of severities within ±25 %, false alarms on healthy cases, and the median
+wall time of one diagnosis (severity fit included) against the time to simulate the record.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+import warnings
+
+import numpy as np
+
+warnings.simplefilter("ignore")
+
+from epicycle import load_preset, simulate  # noqa: E402
+from epicycle.config import Spall  # noqa: E402
+from epicycle.diagnose import diagnose  # noqa: E402
+from epicycle.io import Recording  # noqa: E402
+
+# depth ranges (m) above the 20 dB detection limits of `epicycle study detectability --preset paper`
+# (1.9 µm sun, 17 µm planet and ring for 14 s records; 60 s records resolve about 2× smaller)
+RANGES = {"sun": (2e-6, 6e-6), "planet": (16e-6, 40e-6), "ring": (16e-6, 40e-6)}
+
+
+def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: float):
+    speed = base.controller.set_point * rng.uniform(0.9, 1.1)
+    cfg = base.with_overrides({"controller.set_point": speed})
+    truth = None
+    if defect:
+        loc = str(rng.choice(list(RANGES)))
+        depth = float(np.exp(rng.uniform(*np.log(RANGES[loc]))))
+        z = {"sun": 18, "planet": 34, "ring": 87}[loc]
+        tooth = int(rng.integers(1, z + 1))
+        spall = (
+            Spall(gear="planet", planet=int(rng.integers(1, 4)), tooth=tooth, depth=depth)
+            if loc == "planet"
+            else Spall(gear=loc, tooth=tooth, depth=depth)
+        )
+        cfg = cfg.model_copy(update={"defects": (spall,)})
+        truth = (loc, depth)
+    t0 = time.perf_counter()
+    res = simulate(cfg, duration, fs)
+    sim_time = time.perf_counter() - t0
+    ch = {
+        k: res[k] + rng.normal(scale=np.std(res[k]) / 10, size=res[k].size)
+        for k in ("motor_current", "generator_current")
+    }
+    return Recording("held-out", res.fs, ch), truth, sim_time
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", type=int, default=24, help="defect cases (and as many healthy)")
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--fs", type=float, default=10_000.0)
+    args = ap.parse_args()
+    base = load_preset("paper", {"solver.initial_state": "operating_point"})
+    rng = np.random.default_rng(10_000)
+    located = sized = alarms = 0
+    times, sims, errors = [], [], []
+    for i in range(2 * args.cases):
+        defect = i % 2 == 0
+        rec, truth, sim_time = case(rng, base, defect, args.duration, args.fs)
+        t0 = time.perf_counter()
+        res = diagnose(rec, base)
+        times.append(time.perf_counter() - t0)
+        sims.append(sim_time)
+        if defect:
+            ok = res.detected and res.location == truth[0]
+            located += ok
+            if ok and res.severity is not None:
+                err = res.severity / truth[1] - 1
+                errors.append(err)
+                sized += abs(err) <= 0.25
+            print(
+                f"case {i:3d}: {truth[0]:6s} {truth[1] * 1e6:6.2f} µm -> "
+                f"{res.location or 'none':6s} {res.severity * 1e6 if res.severity else float('nan'):6.2f} µm"
+                f"  ({times[-1]:.1f} s)",
+                flush=True,
+            )
+        else:
+            alarms += res.detected
+            print(
+                f"case {i:3d}: healthy -> {'ALARM ' + res.location if res.detected else 'ok'}"
+                f"  ({times[-1]:.1f} s)",
+                flush=True,
+            )
+    n = args.cases
+    print()
+    print(f"records: {args.duration:g} s at {args.fs:g} Hz, 20 dB SNR, speed ±10 %")
+    print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
+    print(
+        f"severity within ±25 %:  {sized}/{n} = {100 * sized / n:.1f} %   (target ≥ 90 %); "
+        f"median |error| {100 * statistics.median(abs(e) for e in errors):.1f} %"
+        if errors
+        else ""
+    )
+    print(f"false alarms (healthy): {alarms}/{n} = {100 * alarms / n:.1f} %   (target ≤ 2 %)")
+    print(
+        f"diagnosis wall time: median {statistics.median(times):.1f} s, max {max(times):.1f} s "
+        f"(target < 30 s); simulating the record took {statistics.median(sims):.1f} s "
+        f"(ratio {statistics.median(times) / statistics.median(sims):.1f}×)"
+    )
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
