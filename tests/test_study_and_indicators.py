@@ -1,0 +1,84 @@
+"""Detectability study, signature families in `info`, and the TSA gear indicators."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from epicycle.cli import main
+from epicycle.kinematics import defect_families, fault_frequencies
+from epicycle.signal import NA4State, gear_indicators, gear_signals, tsa
+from epicycle.study import detectability
+
+
+def test_detectability_study_small(tmp_path):
+    res = detectability(
+        "paper", snrs=(20.0,), n_sizes=3, types=("spall",), locations=("sun",), realizations=20, duration=8.0
+    )
+    auc = res.auc["sun/spall"]["20.0"]["family statistic"]
+    assert auc[-1] > 0.95 and auc[-1] >= auc[0]  # larger spalls separate better
+    assert 0.0 <= min(auc) and max(auc) <= 1.0
+    pd = res.pd_at_1pct["sun/spall"]["20.0"]["family statistic"]
+    assert pd == sorted(pd) or pd[-1] == 1.0
+    paths = res.save(tmp_path)
+    assert {"json", "auc", "roc", "report"} <= set(paths)
+    data = json.loads(paths["json"].read_text())
+    assert "detection_limit_90pct" in data
+    assert "Detection limit" in paths["report"].read_text("utf-8")
+
+
+def test_study_cli_rejects_bad_options(capsys):
+    assert main(["study", "detectability", "--types", "rust"]) == 2
+    assert "unknown type" in capsys.readouterr().err
+    assert main(["study", "detectability", "--snr", "loud"]) == 2
+
+
+def test_signature_families_in_info(capsys):
+    fam = defect_families(19, 17, 56, 3, 12.1 / 60)
+    ff = fault_frequencies(19, 17, 56, 3, 12.1 / 60)
+    for name, key in (("sun", "sun_local"), ("ring", "ring_local"), ("planet (one flank)", "planet_local")):
+        assert fam[name]["frequency_hz"] == pytest.approx(ff[key])
+        side = fam[name]["sidebands_hz"]["1"]
+        assert side[3] == pytest.approx(ff["mesh"]) and side[4] - side[3] == pytest.approx(ff[key])
+    assert main(["info", "--preset", "nrel-5mw", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data["families"]) == {
+        "sun",
+        "planet (one flank)",
+        "planet (both flanks)",
+        "ring",
+        "planet pass",
+    }
+
+
+def test_tsa_recovers_synchronous_content_under_speed_variation():
+    t = np.arange(60000) / 2000.0
+    angle = 2 * np.pi * (1.5 * t + 0.05 * np.sin(2 * np.pi * 0.2 * t))
+    x = 0.3 * np.cos(7 * angle) + np.random.default_rng(0).normal(size=t.size)
+    ta = tsa(x, angle, samples_per_rev=128)
+    amp = np.abs(np.fft.rfft(ta)) * 2 / ta.size
+    assert amp[7] == pytest.approx(0.3, rel=0.1)
+    assert np.delete(amp, 7)[1:].max() < 0.1  # noise averaged out over ~45 revolutions
+    with pytest.raises(ValueError, match="increase"):
+        tsa(x, angle[::-1])
+
+
+def test_gear_indicators_on_known_signals():
+    angle = np.linspace(0, 2 * np.pi * 60, 60 * 1024, endpoint=False)
+    rng = np.random.default_rng(5)
+    mesh = 20
+    healthy = np.cos(mesh * angle) + 0.05 * rng.normal(size=angle.size)
+    ta_h = tsa(healthy, angle, 1024)
+    sig = gear_signals(ta_h, mesh)
+    assert np.allclose(sig["regular"] + sig["residual"], ta_h - ta_h.mean(), atol=1e-12)
+    state = NA4State()
+    ind_h = gear_indicators(ta_h, mesh, state)
+    assert ind_h["FM0"] == pytest.approx(2.0, rel=0.05)  # peak-to-peak 2 over mesh amplitude 1
+    assert ind_h["FM4"] == pytest.approx(3.0, rel=0.25)  # Gaussian difference signal
+    # an impulse once per revolution (a local tooth defect) raises FM4 and NA4
+    damaged = healthy + 0.5 * (np.mod(angle, 2 * np.pi) < 0.02)
+    ind_d = gear_indicators(tsa(damaged, angle, 1024), mesh, state)
+    assert ind_d["FM4"] > 10 and ind_d["NA4"] > ind_h["NA4"]
+    assert len(state.variances) == 2  # NA4 keeps its chronological ensemble
