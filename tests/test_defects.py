@@ -23,10 +23,10 @@ def _run(defects, duration=12.0, fs=4000.0, **sections):
     return simulate(cfg.model_copy(update={"defects": tuple(defects)}), duration, fs)
 
 
-def _family_power(res, key, start=2.0, harmonics=(1, 2, 3)):
+def _family_power(res, key, start=2.0, harmonics=(1, 2, 3), channel="generator_current"):
     f_c = res.mean("carrier_speed", start) / (2 * math.pi)
     base = fault_frequencies(21, 39, 99, 3, f_c)[key]
-    x = res["generator_current"][res.window(start)]
+    x = res[channel][res.window(start)]
     return sum(amplitude_at(x, res.fs, h * base, search_bins=0) ** 2 for h in harmonics)
 
 
@@ -45,13 +45,14 @@ def _family_power(res, key, start=2.0, harmonics=(1, 2, 3)):
 def test_local_defect_shows_its_own_family(defect):
     res = _run([defect])
     healthy = _run([])
-    power = {loc: _family_power(res, key) for loc, key in FAMILY.items()}
-    floor = {loc: _family_power(healthy, key) for loc, key in FAMILY.items()}
-    own = power[defect.gear]
-    assert own > 1e4 * floor[defect.gear]
-    for loc, p in power.items():
-        if loc != defect.gear:
-            assert own > 10 * p, (defect.gear, loc, power)
+    for channel in ("generator_current", "motor_current"):
+        power = {loc: _family_power(res, key, channel=channel) for loc, key in FAMILY.items()}
+        floor = {loc: _family_power(healthy, key, channel=channel) for loc, key in FAMILY.items()}
+        own = power[defect.gear]
+        assert own > 1e4 * floor[defect.gear], channel
+        for loc, p in power.items():
+            if loc != defect.gear:
+                assert own > 10 * p, (channel, defect.gear, loc, power)
 
 
 def test_planet_defect_engages_by_angle_only_while_in_mesh():

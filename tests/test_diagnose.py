@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -69,10 +71,22 @@ def test_detects_locates_and_sizes(paper, defect):
     assert res.severity == pytest.approx(defect.depth, rel=0.25)
     lo, hi = res.severity_interval
     assert lo <= res.severity <= hi
-    assert res.planet is None and "not identifiable" in res.planet_reason  # 18 teeth, 3 planets: in phase
+    # 34 planet teeth, 3 planets: impacts at distinct mesh phases, which the diagnosis does not resolve
+    assert res.planet is None and "not identified" in res.planet_reason
     assert {"detected", "location", "planet", "severity", "severity_interval", "indicators"} <= set(
         res.as_dict()
     )
+
+
+def test_planet_identifiability_statement(paper):
+    from epicycle.diagnose import _planet_reason
+
+    rec = Recording("r", 1000.0, {"generator_current": np.zeros(8)})
+    assert "0.333, 0.667" in _planet_reason(paper, rec)
+    same = paper.with_overrides(
+        {"gear_set.planet_teeth": 33, "gear_set.ring_teeth": 84, "gear_set.strict": False}
+    )
+    assert "cannot tell the planets apart" in _planet_reason(same, rec)
 
 
 def test_healthy_record_is_not_flagged(paper, healthy_run):
@@ -113,6 +127,27 @@ def test_bad_data_errors(tmp_path, content, message):
         read_recording(path, channels=["motor_current"])
 
 
+@pytest.mark.parametrize(
+    "content",
+    [
+        "time,generator_current\n0,1\n0.1,2\n",
+        "time,motor_current\n0,1\n0.1,x\n0.2,1\n",
+        "time,motor_current\n0,1\n0.1,\n0.2,1\n",
+        "time,motor_current\n0,1\n0.2,2\n0.1,1\n",
+        "time,motor_current\n0,1\n0.1,2\n0.25,1\n0.35,2\n",
+    ],
+)
+def test_cli_bad_data_exit_2_and_nothing_written(tmp_path, capsys, content):
+    path = _write(tmp_path / "rec.csv", content)
+    report = tmp_path / "report.md"
+    code = main(
+        ["diagnose", str(path), "--preset", "paper", "--channels", "motor_current", "--out", str(report)]
+    )
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error:")]
+    assert code == 2 and len(err) == 1 and str(path) in err[0]
+    assert not report.exists()
+
+
 def test_short_record_and_cli_errors(tmp_path, capsys, paper):
     run = simulate(paper, 1.0, 2000.0)
     short = tmp_path / "short.parquet"
@@ -129,6 +164,35 @@ def test_short_record_and_cli_errors(tmp_path, capsys, paper):
     assert code == 2 and "row 2" in capsys.readouterr().err
     code = main(["diagnose", str(tmp_path / "none.csv"), "--preset", "paper"])
     assert code == 2 and "file not found" in capsys.readouterr().err
+
+
+def test_cli_diagnose_json_and_png(tmp_path, capsys, paper):
+    run = simulate(
+        paper.model_copy(update={"defects": (Spall(gear="sun", tooth=2, depth=8e-6),)}), 20.0, 2000.0
+    )
+    rec = _noisy(run, np.random.default_rng(4))
+    run.channels.update(rec.channels)
+    path = tmp_path / "run.parquet"
+    run.save(path)
+    png, md = tmp_path / "d.png", tmp_path / "d.md"
+    code = main(
+        [
+            "diagnose",
+            str(path),
+            "--preset",
+            "paper",
+            "--json",
+            "--png",
+            str(png),
+            "--out",
+            str(md),
+            "--angle-column",
+            "carrier_angle",
+        ]
+    )
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["detected"] and data["location"] == "sun"
+    assert png.read_bytes()[:4] == b"\x89PNG" and "defect detected on the sun" in md.read_text()
 
 
 def test_reads_mat_and_tdms(tmp_path):

@@ -383,6 +383,7 @@ def diagnose_cmd(
     tacho_column: Annotated[str | None, typer.Option(help="tacho pulse channel (1/carrier rev)")] = None,
     far: Annotated[float, typer.Option(help="false-alarm rate of the detection")] = 0.01,
     out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report")] = None,
+    png: Annotated[Path | None, typer.Option(help="spectra with the fault families, PNG")] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Detect, locate and size a gear defect from machine currents."""
@@ -402,6 +403,8 @@ def diagnose_cmd(
     res = diagnose(rec, cfg, baseline=base, settings=DiagnosisSettings(false_alarm_rate=far))
     if out_path is not None:
         atomic_write(out_path, lambda tmp: tmp.write_text(res.to_markdown(), "utf-8"))
+    if png is not None:
+        res.plot(png)
     if as_json:
         sys.stdout.write(json.dumps(res.as_dict(), indent=2, default=float) + "\n")
         return

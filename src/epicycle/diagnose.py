@@ -74,6 +74,33 @@ class DiagnosisResult:
     settings: DiagnosisSettings = field(default_factory=DiagnosisSettings)
     source: str = ""
     families: dict[str, list[float]] = field(default_factory=dict)
+    spectrum: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+
+    def plot(self, path=None):
+        """Spectra of the analysed currents with each location's family lines marked (PNG)."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(len(self.spectrum), 1, figsize=(10, 3.2 * len(self.spectrum)), squeeze=False)
+        for ax, (name, (f, p)) in zip(axes[:, 0], self.spectrum.items(), strict=True):
+            ax.semilogy(f, np.maximum(p, 1e-300), color="0.3", lw=0.6)
+            for i, loc in enumerate(LOCATIONS):
+                for j, x in enumerate(self.families.get(loc, [])):
+                    ax.axvline(x, color=f"C{i}", lw=0.6, alpha=0.6, label=loc if j == 0 else None)
+            ax.set_ylabel(f"{name} PSD")
+            ax.legend(fontsize=7)
+        axes[-1, 0].set_xlabel("frequency (Hz)")
+        verdict = f"defect on the {self.location}" if self.detected else "no defect detected"
+        fig.suptitle(f"{self.source}: {verdict}", fontsize=10)
+        fig.tight_layout()
+        if path is not None:
+            from .io import atomic_write
+
+            atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+        plt.close(fig)
+        return fig
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -370,6 +397,7 @@ def analyse(
         "thresholds": thresholds,
         "excess": excess,
         "indicators": indicators,
+        "spectra": spectra,
         "families": families,
         "carrier_hz": carrier_hz,
         "speed_source": source,
@@ -487,27 +515,38 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
         settings=settings,
         source=recording.source,
         families={k: v.tolist() for k, v in a["families"].items()},
+        spectrum=a["spectra"],
     )
 
 
 def _planet_reason(config, recording) -> str:
+    """Why the planet is or is not named (see docs/diagnosis.md).
+
+    A tooth of planet n meets the sun when ``c_n + Z_p/2`` is that tooth's number; in rigid motion
+    ``c_n = Z_r·θ_c/2π + Z_p·ψ_n/2π``, so against the mesh clock ``Z_r·θ_c/2π`` planet n's impacts
+    fall at the mesh phase ``−Z_p·ψ_n/2π (mod 1)``. The currents see every planet through the same
+    shafts, so that phase is the only thing that tells the planets apart.
+    """
+    from .geometry import planet_positions
+
     gs = config.gear_set
     if gs.n_planets == 1:
         return "the set has one planet"
-    if gs.sun_teeth % gs.n_planets == 0:
+    phases = sorted(
+        {round((gs.planet_teeth * psi / (2 * math.pi)) % 1.0, 9) % 1.0 for psi in planet_positions(gs)}
+    )
+    if len(phases) == 1:
         return (
-            "not identifiable: the planets mesh in phase (Z_s/N is an integer), so a defect on any "
-            "planet produces the same current signature"
-        )
-    if recording.carrier_angle is None:
-        return (
-            "not identifiable from this signal: without a carrier angle reference the defect's "
-            "impacts cannot be related to the planets' positions"
+            f"not identifiable: Z_p = {gs.planet_teeth} is a multiple of N = {gs.n_planets} "
+            "for these positions, so a defect on any planet meets the sun at the same mesh phase "
+            "and the currents cannot tell the planets apart"
         )
     return (
-        "not identified: the currents act through the sun and carrier shafts, which every planet "
-        "drives alike; the planets differ only in the mesh phase of their impacts, which this "
-        "diagnosis does not resolve"
+        "not identified: the planets' impacts differ only in their mesh phase (offsets "
+        + ", ".join(f"{x:.3g}" for x in phases)
+        + " of a mesh period); resolving it needs the "
+        "impacts' phase against the mesh ripple, which this diagnosis does not estimate, so it "
+        "does not name a planet"
     )
 
 
