@@ -1,6 +1,6 @@
 """Diagnosis speed and accuracy on held-out simulated cases.
 
-    python benchmarks/bench_diagnosis.py            # 24 defect + 24 healthy cases, 60 s at 10 kHz
+    python benchmarks/bench_diagnosis.py            # 24 defect + 72 healthy cases, 60 s at 10 kHz
     python benchmarks/bench_diagnosis.py --cases 6  # quicker
 
 Held-out cases use seeds 10 000 and up, which no test or tuning uses: random location (sun,
@@ -61,7 +61,8 @@ def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: floa
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--cases", type=int, default=24, help="defect cases (and as many healthy)")
+    ap.add_argument("--cases", type=int, default=24, help="defect cases")
+    ap.add_argument("--healthy", type=int, default=72, help="healthy cases (false alarms are rare)")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--fs", type=float, default=10_000.0)
     args = ap.parse_args()
@@ -69,8 +70,9 @@ def main() -> None:
     rng = np.random.default_rng(10_000)
     located = sized = alarms = 0
     times, sims, errors = [], [], []
-    for i in range(2 * args.cases):
-        defect = i % 2 == 0
+    kinds = [True] * args.cases + [False] * args.healthy
+    rng.shuffle(kinds)
+    for i, defect in enumerate(kinds):
         rec, truth, sim_time = case(rng, base, defect, args.duration, args.fs)
         t0 = time.perf_counter()
         res = diagnose(rec, base)
@@ -96,7 +98,7 @@ def main() -> None:
                 f"  ({times[-1]:.1f} s)",
                 flush=True,
             )
-    n = args.cases
+    n, nh = args.cases, args.healthy
     print()
     print(f"records: {args.duration:g} s at {args.fs:g} Hz, 20 dB SNR, speed ±10 %")
     print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
@@ -106,7 +108,8 @@ def main() -> None:
         if errors
         else ""
     )
-    print(f"false alarms (healthy): {alarms}/{n} = {100 * alarms / n:.1f} %   (target ≤ 2 %)")
+    print(f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
+          "designed false-alarm rate 1 %)")
     print(
         f"diagnosis wall time: median {statistics.median(times):.1f} s, max {max(times):.1f} s "
         f"(target < 30 s); simulating the record took {statistics.median(sims):.1f} s "

@@ -146,8 +146,9 @@ def _periodic_table(p, off: int, n: int, x: float, period: float) -> tuple[float
 
 
 @njit(cache=True, inline="always")
-def _time_table(p, off: int, n: int, t: float) -> tuple[float, float]:
-    """Linear interpolation in time, held at the ends; value and slope."""
+def time_table(p, off: int, n: int, t: float) -> tuple[float, float]:
+    """Linear interpolation in the (time, value) table at ``p[off:off + 2n]``, held at the ends;
+    value and slope."""
     if t <= p[off]:
         return p[off + n], 0.0
     if t >= p[off + n - 1]:
@@ -226,7 +227,7 @@ def defect_errors(
             d_cycle += a * math.cos(arg) * w * TWO_PI
             continue
         if kind == PROFILE_TIME:
-            v, dv = _time_table(table, int(c), int(w), t)
+            v, dv = time_table(table, int(c), int(w), t)
             e += a * v
             d_time += a * dv
             continue

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, cfunc, njit, types
 
-from .defects import DEFECT_WIDTH, defect_errors, pack_defects
+from .defects import DEFECT_WIDTH, defect_errors, pack_defects, time_table
 from .mesh import STIFFNESS_MODELS, TWO_PI, contact, stiffness
 
 # ------------------------------------------------------------------------ parameter vector layout
@@ -172,24 +172,6 @@ PER_PLANET = (
 
 def kernel_output_size(n: int) -> int:
     return len(PER_PLANET) * n + len(KERNEL_SCALARS)
-
-
-@njit(cache=True, inline="always")
-def _interp(t: float, p: np.ndarray, off: int, n: int) -> float:
-    """Linear interpolation in the (time, value) table stored at p[off:off+2n], held at the ends."""
-    if t <= p[off]:
-        return p[off + n]
-    if t >= p[off + n - 1]:
-        return p[off + 2 * n - 1]
-    lo, hi = 0, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if p[off + mid] <= t:
-            lo = mid
-        else:
-            hi = mid
-    w = (t - p[off + lo]) / (p[off + hi] - p[off + lo])
-    return p[off + n + lo] * (1.0 - w) + p[off + n + hi] * w
 
 
 @njit(cache=True)
@@ -346,7 +328,9 @@ def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nd
         pw_in = volts * ia
     else:
         t_motor = (
-            p[P_T_CONST] if kind == MOTOR_TORQUE else _interp(t, p, int(p[P_OFF_SERIES]), int(p[P_NSERIES]))
+            p[P_T_CONST]
+            if kind == MOTOR_TORQUE
+            else time_table(p, int(p[P_OFF_SERIES]), int(p[P_NSERIES]), t)[0]
         )
         dy[6 + 2 * n] = 0.0
         dy[7 + 2 * n] = 0.0

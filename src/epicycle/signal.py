@@ -283,6 +283,23 @@ def _tone_near(
     return power, centroid
 
 
+def _harmonics(p, f, fs, f0, p0, n_harmonics, start, half, aliased, exact):
+    """Frequencies and powers of the fundamental and harmonics 2…n (NaN/0 when omitted)."""
+    freqs, powers = [f0], [p0]
+    for h in range(2, n_harmonics + 1):
+        fh = h * exact
+        if fh >= fs / 2:
+            if not aliased:
+                freqs.append(np.nan)
+                powers.append(0.0)
+                continue
+            fh = _alias(fh, fs)
+        ph, fc = _tone_near(p, f, fh, start, half)
+        freqs.append(fc)
+        powers.append(ph)
+    return freqs, powers
+
+
 def thd(x: ArrayLike, fs: float = 1.0, n_harmonics: int = 6, *, aliased: bool = False) -> THDResult:
     """Total harmonic distortion with MATLAB ``thd()`` semantics.
 
@@ -321,18 +338,7 @@ def thd(x: ArrayLike, fs: float = 1.0, n_harmonics: int = 6, *, aliased: bool = 
     seg = p[lo : hi + 1]
     p1 = float(np.sum(seg) * df)
     f1 = float(np.sum(seg * f[lo : hi + 1]) / np.sum(seg))
-    freqs, powers = [f1], [p1]
-    for h in range(2, n_harmonics + 1):
-        fh = h * f1
-        if fh >= fs / 2:
-            if not aliased:
-                freqs.append(np.nan)
-                powers.append(0.0)
-                continue
-            fh = _alias(fh, fs)
-        ph, fc = _tone_near(p, f, fh, start, half)
-        freqs.append(fc)
-        powers.append(ph)
+    freqs, powers = _harmonics(p, f, fs, f1, p1, n_harmonics, start, half, aliased, f1)
     dist = float(np.sum(powers[1:]))
     ratio = dist / p1
     convention = (
@@ -394,18 +400,7 @@ def thd_given(
     dc_power = float(np.sum(p[: dc_end + 1]) * df)
     start = dc_end + 1
     p1, f1 = _tone_near(p, f, fundamental_hz, start, 2)
-    freqs, powers = [f1], [p1]
-    for h in range(2, n_harmonics + 1):
-        fh = h * fundamental_hz
-        if fh >= fs / 2:
-            if not aliased:
-                freqs.append(np.nan)
-                powers.append(0.0)
-                continue
-            fh = _alias(fh, fs)
-        ph, fc = _tone_near(p, f, fh, start, 2)
-        freqs.append(fc)
-        powers.append(ph)
+    freqs, powers = _harmonics(p, f, fs, f1, p1, n_harmonics, start, 2, aliased, fundamental_hz)
     if method == "harmonics":
         dist = float(np.sum(powers[1:])) + (dc_power if dc == "include" else 0.0)
     else:
