@@ -13,6 +13,7 @@ import warnings
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -469,6 +470,155 @@ def study_detectability(
     out.print(f"wrote {paths['report']}")
 
 
+# ---------------------------------------------------------------------------- sweep and fleet
+sweep_app = typer.Typer(no_args_is_help=True, help="Parameter sweeps and Monte Carlo on dask.distributed.")
+app.add_typer(sweep_app, name="sweep")
+fleet_app = typer.Typer(no_args_is_help=True, help="Fleet diagnosis on dask.distributed.")
+app.add_typer(fleet_app, name="fleet")
+_SWEEP_COMMANDS = {"run", "status", "collect", "plot", "--help", "-h"}
+
+SchedulerOpt = Annotated[str | None, typer.Option(help="address of an existing dask scheduler")]
+WorkersOpt = Annotated[int, typer.Option(help="workers of the embedded cluster")]
+
+
+def _fleet_progress(enabled: bool, total: int):
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    if not enabled or total == 0:
+        return None, lambda: None
+    bar = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TextColumn("{task.fields[stats]}"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+    )
+    task = bar.add_task("cases", total=total, stats="")
+    bar.start()
+
+    def cb(done: int, failed: int, remaining: int, wall: float) -> None:
+        rate = (done + failed) / wall if wall > 0 else 0.0
+        bar.update(
+            task,
+            completed=done + failed,
+            stats=f"done {done} · failed {failed} · remaining {remaining} · {rate:.2f}/s",
+        )
+
+    return cb, bar.stop
+
+
+def _print_fleet_summary(summary, what: str) -> None:
+    t = Table(title=f"{what}: {summary.total} cases")
+    for col in ("already done", "ran ok", "failed", "remaining", "wall time", "median task"):
+        t.add_column(col, justify="right")
+    med = f"{np.median(summary.task_times_s):.3g} s" if summary.task_times_s else "—"
+    t.add_row(
+        str(summary.skipped),
+        str(summary.done),
+        str(summary.failed),
+        str(summary.remaining),
+        f"{summary.wall_time_s:.1f} s",
+        med,
+    )
+    out.print(t)
+    for case_id, reason in summary.failures[:10]:
+        out.print(f"failed {case_id}: {reason}")
+    if summary.interrupted:
+        out.print("interrupted: re-run the same command to finish the remaining cases")
+
+
+@sweep_app.command("run")
+def sweep_run(
+    spec: Annotated[Path, typer.Argument(help="sweep spec TOML")],
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("out/sweep"),
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = 2,
+    retry_failed: Annotated[bool, typer.Option("--retry-failed", help="run failed cases again")] = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Run or resume a sweep (also: epicycle sweep SPEC.toml --out DIR)."""
+    from .errors import ConfigError
+    from .fleet import cases, load_spec, sweep
+
+    if workers < 1:
+        raise ConfigError(f"--workers must be ≥ 1 (got {workers})")
+    sp, base = load_spec(spec)  # fails before any case starts
+    cb, close = _fleet_progress(not as_json and err.is_terminal, len(cases(sp, base)))
+    try:
+        summary = sweep(spec, out_dir, scheduler, workers, progress=cb, retry_failed=retry_failed)
+    finally:
+        close()
+    if as_json:
+        from dataclasses import asdict
+
+        sys.stdout.write(json.dumps({**asdict(summary), "remaining": summary.remaining}, indent=2) + "\n")
+        return
+    _print_fleet_summary(summary, f"sweep {spec}")
+
+
+@sweep_app.command("status")
+def sweep_status(
+    out_dir: Annotated[Path, typer.Argument(help="sweep folder")], as_json: JsonOpt = False
+) -> None:
+    """Counts of a sweep folder: total, ok, failed, remaining."""
+    from .fleet import status
+
+    st = status(out_dir)
+    if as_json:
+        sys.stdout.write(json.dumps(st) + "\n")
+        return
+    out.print(
+        f"{out_dir}: {st['total']} cases — {st['ok']} ok, {st['failed']} failed, {st['remaining']} remaining"
+    )
+
+
+@sweep_app.command("collect")
+def sweep_collect(
+    out_dir: Annotated[Path, typer.Argument(help="sweep or fleet folder")],
+    table: Annotated[Path, typer.Option("--out", "-o", help="table file (.parquet or .csv)")] = Path(
+        "table.parquet"
+    ),
+) -> None:
+    """Gather the finished rows into one table."""
+    from .fleet import collect
+
+    out.print(f"wrote {collect(out_dir, table)}")
+
+
+@sweep_app.command("plot")
+def sweep_plot(
+    out_dir: Annotated[Path, typer.Argument(help="sweep folder")],
+    x: Annotated[str, typer.Option(help="swept field on the x axis")],
+    y: Annotated[str, typer.Option(help="output column, e.g. out.generator_current.rms")],
+    by: Annotated[str | None, typer.Option(help="swept field: one line per value")] = None,
+    png: Annotated[Path, typer.Option("--out", "-o", help="PNG file")] = Path("sweep.png"),
+) -> None:
+    """An indicator against a swept parameter, one line per value of another axis."""
+    from .fleet import plot_sweep
+
+    plot_sweep(out_dir, x, y, by, png)
+    out.print(f"wrote {png}")
+
+
+@fleet_app.command("diagnose")
+def fleet_diagnose_cmd(
+    manifest: Annotated[Path, typer.Argument(help="manifest TOML of records and configurations")],
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("out/fleet"),
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = 2,
+    retry_failed: Annotated[
+        bool, typer.Option("--retry-failed", help="diagnose failed records again")
+    ] = False,
+) -> None:
+    """Diagnose many measured records on the cluster, resumably."""
+    from .fleet import fleet_diagnose
+
+    summary = fleet_diagnose(manifest, out_dir, scheduler, workers, retry_failed=retry_failed)
+    _print_fleet_summary(summary, f"fleet {manifest}")
+
+
 # ---------------------------------------------------------------------------- reproduce
 reproduce_app = typer.Typer(no_args_is_help=True, help="Reproduce published experiments.")
 app.add_typer(reproduce_app, name="reproduce")
@@ -553,6 +703,9 @@ def main(argv: list[str] | None = None) -> int:
     from .errors import SolverError
 
     warnings.showwarning = _show_warning
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if len(argv) >= 2 and argv[0] == "sweep" and argv[1] not in _SWEEP_COMMANDS:
+        argv.insert(1, "run")  # epicycle sweep SPEC.toml … is epicycle sweep run SPEC.toml …
     try:
         with warnings.catch_warnings():
             from .errors import GeometryWarning
