@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 
 import numpy as np
 import pandas as pd
@@ -113,7 +114,12 @@ def test_interrupted_client_resumes_only_the_missing_cases(tmp_path, cluster):
     out, ref = tmp_path / "out", tmp_path / "ref"
     first = sweep(spec_path, out, scheduler=cluster.scheduler_address, stop_after=2)
     assert first.interrupted
-    have = len(list((out / "cases").glob("*.parquet")))
+    # tasks already running when the client left still finish and write their rows: let them settle
+    have, stable = -1, 0
+    while stable < 5:
+        n = len(list((out / "cases").glob("*.parquet")))
+        stable, have = (stable + 1, n) if n == have else (0, n)
+        time.sleep(0.2)
     assert 2 <= have < 18
     second = sweep(spec_path, out, scheduler=cluster.scheduler_address)
     assert second.skipped == have and second.done == 18 - have and not second.interrupted

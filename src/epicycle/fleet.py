@@ -559,9 +559,8 @@ def plot_sweep(out_dir: str | Path, x: str, y: str, by: str | None = None, path:
         if col is not None and col not in cols:
             raise DataError(f"--{name} {col!r}: not a swept field ({', '.join(cols)})")
     if y not in frame.columns:
-        raise DataError(
-            f"--y {y!r}: no such column ({', '.join(c for c in frame.columns if c.startswith(('out.', 'ind.')))})"
-        )
+        choices = ", ".join(c for c in frame.columns if c.startswith(("out.", "ind.")))
+        raise DataError(f"--y {y!r}: no such column ({choices})")
     fig, ax = plt.subplots(figsize=(7, 4.5))
     groups = frame.groupby(cols[by]) if by else [(None, frame)]
     for key, g in groups:
