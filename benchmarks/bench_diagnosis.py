@@ -108,8 +108,10 @@ def main() -> None:
         if errors
         else ""
     )
-    print(f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
-          "designed false-alarm rate 1 %)")
+    print(
+        f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
+        "designed false-alarm rate 1 %)"
+    )
     print(
         f"diagnosis wall time: median {statistics.median(times):.1f} s, max {max(times):.1f} s "
         f"(target < 30 s); simulating the record took {statistics.median(sims):.1f} s "

@@ -32,7 +32,7 @@ set = {{"solver.initial_state" = "operating_point"}}
 [run]
 duration = {duration}
 fs = {fs}
-start = 0.5
+start = {start}
 [[axes]]
 field = "controller.set_point"
 grid = {{start = 16.0, stop = 24.0, num = {n}}}
@@ -44,7 +44,10 @@ indicators = {indicators}
 
 def write_spec(folder: Path, n: int, duration: float, fs: float, indicators: bool) -> Path:
     p = folder / f"spec-{n}.toml"
-    p.write_text(SPEC.format(n=n, duration=duration, fs=fs, indicators=str(indicators).lower()), "utf-8")
+    p.write_text(
+        SPEC.format(n=n, duration=duration, fs=fs, indicators=str(indicators).lower(), start=duration / 4),
+        "utf-8",
+    )
     return p
 
 
@@ -53,7 +56,7 @@ def main() -> None:
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=40)
-    ap.add_argument("--duration", type=float, default=2.0)
+    ap.add_argument("--duration", type=float, default=2.0, help="model time per case, s")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--memory", type=int, default=0, help="also run this many short cases")
     args = ap.parse_args()
@@ -63,42 +66,56 @@ def main() -> None:
     todo = cases(spec, base)
     serial_dir = tmp / "serial"
     (serial_dir / "cases").mkdir(parents=True)
-    task = {"run": spec.run.model_dump(), "record": spec.record.model_dump(), "seed": 0,
-            "out_dir": str(serial_dir)}
+    task = {
+        "run": spec.run.model_dump(),
+        "record": spec.record.model_dump(),
+        "seed": 0,
+        "out_dir": str(serial_dir),
+    }
     run_case({**task, "id": "warmup", "params": {}, "config": todo[0].config})  # compile/load once
     t0 = time.perf_counter()
     for c in todo:
         run_case({**task, "id": c.id, "params": c.params, "config": c.config})
     serial = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=50)
+    cluster = LocalCluster(
+        n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50
+    )
     client = Client(cluster)
-    client.run(lambda: __import__("epicycle.simulation").simulation.simulate(
-        __import__("epicycle").load_preset("paper"), 0.01, 1000))  # warm every worker
+    client.run(
+        lambda: __import__("epicycle.simulation").simulation.simulate(
+            __import__("epicycle").load_preset("paper"), 0.01, 1000
+        )
+    )  # warm every worker
     startup = time.perf_counter() - t0
     out = tmp / "sweep"
     t0 = time.perf_counter()
-    summary = sweep(spec_path, out, scheduler=cluster.scheduler_address)
+    summary = sweep(spec_path, out, client=client)
     parallel = time.perf_counter() - t0
     busy = sum(summary.task_times_s)
     overhead = (args.workers * parallel - busy) / args.cases
-    print(f"{args.cases} cases of {args.duration:g} s model time at 10 kHz (paper preset), "
-          f"median task {statistics.median(summary.task_times_s):.3f} s")
+    print(
+        f"{args.cases} cases of {args.duration:g} s model time at 10 kHz (paper preset), "
+        f"median task {statistics.median(summary.task_times_s):.3f} s"
+    )
     print(f"serial loop in this process: {serial:.2f} s")
-    print(f"embedded cluster, {args.workers} workers: {parallel:.2f} s "
-          f"(cluster start-up and warm-up {startup:.1f} s, not included)")
+    print(
+        f"embedded cluster, {args.workers} workers: {parallel:.2f} s "
+        f"(cluster start-up and warm-up {startup:.1f} s, not included)"
+    )
     print(f"throughput ratio: {serial / parallel:.2f}x   (target ≥ 1.8x)")
     print(f"per-task overhead: {1000 * overhead:.1f} ms   (target < 50 ms)")
     if args.memory:
         spec_m = write_spec(tmp, args.memory, 0.05, 1000.0, False)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         t0 = time.perf_counter()
-        s = sweep(spec_m, tmp / "memory", scheduler=cluster.scheduler_address)
+        s = sweep(spec_m, tmp / "memory", client=client)
         rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"{args.memory} summary-only cases: {s.done} ok, {s.failed} failed in "
-              f"{time.perf_counter() - t0:.0f} s; client peak memory {rss1:.0f} MB "
-              f"(before the sweep {rss0:.0f} MB; target < 1 GB)")
+        print(
+            f"{args.memory} summary-only cases: {s.done} ok, {s.failed} failed in "
+            f"{time.perf_counter() - t0:.0f} s; client peak memory {rss1:.0f} MB "
+            f"(before the sweep {rss0:.0f} MB; target < 1 GB)"
+        )
     client.close()
     cluster.close()
     shutil.rmtree(tmp, ignore_errors=True)

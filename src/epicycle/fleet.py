@@ -300,12 +300,16 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
             cfg = validate_config(task["config"])
         run, rec = task["run"], task["record"]
         res = simulate(cfg, run["duration"], run["fs"])
-        summary = res.summary(start=run["start"])
+        window = res.window(run["start"])
+        if window.sum() < 2:
+            raise DataError(f"run.start = {run['start']} s leaves fewer than 2 samples of the run")
         for ch in rec["channels"]:
-            if ch not in summary["channels"]:
+            if ch not in res.channels:
                 raise DataError(f"record.channels: no channel {ch!r}")
-            for stat, v in summary["channels"][ch].items():
-                row[f"out.{ch}.{stat}"] = v
+            x = res[ch][window]
+            row[f"out.{ch}.mean"] = float(np.mean(x))
+            row[f"out.{ch}.rms"] = float(np.sqrt(np.mean(x * x)))
+            row[f"out.{ch}.peak_to_peak"] = float(np.ptp(x))
         row["out.energy_residual"] = res.energy.relative_residual
         if rec["indicators"]:
             row.update(_indicators(res, run["start"], [c for c in ("motor_current", "generator_current")]))
@@ -373,6 +377,12 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def run_batch(fn_name: str, tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Run several short cases in one task (each still writes its own row)."""
+    fn = {"run_case": run_case, "run_record": run_record}[fn_name]
+    return [fn(t) for t in tasks]
+
+
 # ---------------------------------------------------------------------------- driver (client side)
 @dataclass
 class SweepSummary:
@@ -424,8 +434,15 @@ def execute(
     progress=None,
     retry_failed: bool = False,
     stop_after: int | None = None,
+    batch: int | None = None,
+    client=None,
 ) -> SweepSummary:
-    """Run ``fn`` over the tasks not finished yet on a dask cluster; resumable (see module doc)."""
+    """Run ``fn`` over the tasks not finished yet on a dask cluster; resumable (see module doc).
+
+    Cases are grouped ``batch`` to a task (default: about 8 tasks per worker, so that short cases
+    do not drown in scheduling overhead); each case still writes its own row. ``client`` reuses an
+    existing :class:`distributed.Client`.
+    """
     from distributed import as_completed
 
     (out_dir / "cases").mkdir(parents=True, exist_ok=True)
@@ -438,20 +455,32 @@ def execute(
     failures: list[tuple[str, str]] = []
     interrupted = False
     if todo:
-        client, cluster = _client(scheduler, workers)
+        own = client is None
+        cluster = None
+        if own:
+            client, cluster = _client(scheduler, workers)
+        n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
+        size = batch or max(1, min(8, math.ceil(len(todo) / (8 * n_workers))))
+        groups = [todo[i : i + size] for i in range(0, len(todo), size)]
         futures = []
         try:
-            futures = client.map(fn, todo, key=[f"epicycle-{t['id']}" for t in todo], pure=False)
+            futures = client.map(
+                run_batch,
+                [fn.__name__] * len(groups),
+                groups,
+                key=[f"epicycle-{g[0]['id']}-{len(g)}" for g in groups],
+                pure=False,
+            )
             for fut in as_completed(futures):
-                r = fut.result()
-                times.append(r["wall_time_s"])
-                if r["status"] == "ok":
-                    done += 1
-                else:
-                    failed += 1
-                    failures.append((r["case_id"], r["reason"]))
-                if progress:
-                    progress(done, failed, len(todo) - done - failed, time.perf_counter() - t0)
+                for r in fut.result():
+                    times.append(r["wall_time_s"])
+                    if r["status"] == "ok":
+                        done += 1
+                    else:
+                        failed += 1
+                        failures.append((r["case_id"], r["reason"]))
+                    if progress:
+                        progress(done, failed, len(todo) - done - failed, time.perf_counter() - t0)
                 if stop_after is not None and done + failed >= stop_after:
                     interrupted = True
                     break
@@ -460,9 +489,10 @@ def execute(
         finally:
             if interrupted:
                 client.cancel(futures)
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            if own:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
     return SweepSummary(
         len(tasks), skipped, done, failed, interrupted, time.perf_counter() - t0, times, failures
     )
@@ -476,8 +506,11 @@ def sweep(
     progress=None,
     retry_failed: bool = False,
     stop_after: int | None = None,
+    batch: int | None = None,
+    client=None,
 ) -> SweepSummary:
-    """Run (or resume) a sweep; see the module docstring."""
+    """Run (or resume) a sweep; see the module docstring. ``batch`` cases per task (default
+    automatic) and an existing ``client`` are optional."""
     from .io import atomic_write
 
     spec, base = load_spec(spec_path)
@@ -503,7 +536,9 @@ def sweep(
         }
         for c in all_cases
     ]
-    return execute(tasks, run_case, out, scheduler, workers, progress, retry_failed, stop_after)
+    return execute(
+        tasks, run_case, out, scheduler, workers, progress, retry_failed, stop_after, batch, client
+    )
 
 
 def status(out_dir: str | Path) -> dict[str, Any]:

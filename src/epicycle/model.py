@@ -423,7 +423,7 @@ def rhs_address() -> int:
     return _rhs_cfunc.address
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def evaluate_samples(t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Kernel outputs for every sample (rows of ``y``); see :data:`KERNEL_SCALARS`."""
     n = int(p[P_N])
