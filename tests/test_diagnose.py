@@ -71,8 +71,9 @@ def test_detects_locates_and_sizes(paper, defect):
     assert res.severity == pytest.approx(defect.depth, rel=0.25)
     lo, hi = res.severity_interval
     assert lo <= res.severity <= hi
-    # 34 planet teeth, 3 planets: impacts at distinct mesh phases, which the diagnosis does not resolve
-    assert res.planet is None and "not identified" in res.planet_reason
+    # 34 planet teeth, 3 planets: impacts at distinct mesh phases; without a carrier angle the
+    # diagnosis cannot resolve them and says so
+    assert res.planet is None and "needs a carrier angle" in res.planet_reason
     assert {"detected", "location", "planet", "severity", "severity_interval", "indicators"} <= set(
         res.as_dict()
     )
@@ -87,6 +88,16 @@ def test_planet_identifiability_statement(paper):
         {"gear_set.planet_teeth": 33, "gear_set.ring_teeth": 84, "gear_set.strict": False}
     )
     assert "cannot tell the planets apart" in _planet_reason(same, rec)
+
+
+@pytest.mark.parametrize(("planet", "tooth"), [(2, 11), (3, 20)])
+def test_planet_identified_with_a_carrier_angle(paper, planet, tooth):
+    spall = Spall(gear="planet", planet=planet, tooth=tooth, depth=25e-6)
+    run = simulate(paper.model_copy(update={"defects": (spall,)}), 40.0, 4000.0)
+    rec = _noisy(run, np.random.default_rng(planet))
+    res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), paper)
+    assert res.location == "planet" and res.planet == planet
+    assert res.planet_reason.startswith("identified from the mesh phase")
 
 
 def test_healthy_record_is_not_flagged(paper, healthy_run):

@@ -429,12 +429,12 @@ def config_at_speed(config, carrier_hz: float):
     return config.with_overrides(sets)
 
 
-def equivalent_spall(config, location: str, depth: float):
+def equivalent_spall(config, location: str, depth: float, planet: int = 1):
     """The configuration with an equivalent spall of ``depth`` on the located gear."""
     from .config import Spall
 
     d = (
-        Spall(gear="planet", planet=1, tooth=1, flank="sun", depth=depth)
+        Spall(gear="planet", planet=planet, tooth=1, flank="sun", depth=depth)
         if location == "planet"
         else Spall(gear=location, tooth=1, depth=depth)
     )
@@ -446,7 +446,7 @@ def _simulated_recording(config, duration: float, fs: float, channels):
     from .simulation import simulate
 
     res = simulate(config, duration, fs)
-    return Recording("model", res.fs, {k: res[k] for k in channels})
+    return Recording("model", res.fs, {k: res[k] for k in channels}, res["carrier_angle"])
 
 
 def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | None = None) -> DiagnosisResult:
@@ -494,15 +494,20 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
     detected = any(r > 1 for r in ratios.values())
     location = max(ratios, key=ratios.get) if detected else None
     planet_reason = _planet_reason(config, recording)
-    severity = interval = None
+    severity = interval = planet = None
     if detected:
         severity, interval = _severity(
             recording, at_speed, location, a, settings, sim_duration, sim_fs, chans
         )
+        identifiable = location == "planet" and planet_reason.startswith("not identified")
+        if identifiable and severity is not None and recording.carrier_angle is not None:
+            planet, planet_reason = _identify_planet(
+                recording, at_speed, severity, sim_duration, sim_fs, chans
+            )
     return DiagnosisResult(
         detected=detected,
         location=location,
-        planet=None,
+        planet=planet,
         planet_reason=planet_reason,
         severity=severity,
         severity_interval=interval,
@@ -541,12 +546,78 @@ def _planet_reason(config, recording) -> str:
             "for these positions, so a defect on any planet meets the sun at the same mesh phase "
             "and the currents cannot tell the planets apart"
         )
+    offsets = ", ".join(f"{x:.3g}" for x in phases)
+    if recording.carrier_angle is None:
+        return (
+            f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
+            "of a mesh period); resolving it needs a carrier angle (tacho) whose zero is planet 1's "
+            "position, which this record lacks, so it does not name a planet"
+        )
     return (
-        "not identified: the planets' impacts differ only in their mesh phase (offsets "
-        + ", ".join(f"{x:.3g}" for x in phases)
-        + " of a mesh period); resolving it needs the "
-        "impacts' phase against the mesh ripple, which this diagnosis does not estimate, so it "
-        "does not name a planet"
+        f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
+        "of a mesh period); the signature did not single one out, so it does not name a planet"
+    )
+
+
+def _folded(rec, config) -> np.ndarray:
+    """The currents averaged synchronously over one planet-tooth cycle (Z_p mesh periods of the
+    carrier-angle mesh clock ``Z_r·θ_c/2π``), mesh harmonics and DC removed, each channel scaled
+    to unit RMS and concatenated."""
+    from .signal import tsa
+
+    gs = config.gear_set
+    per = 16
+    angle = rec.carrier_angle * gs.ring_teeth / gs.planet_teeth
+    parts = []
+    for x in rec.channels.values():
+        if np.ptp(x) == 0:
+            continue
+        ta = tsa(x, angle, samples_per_rev=per * gs.planet_teeth)
+        spec = np.fft.rfft(ta - ta.mean())
+        spec[:: gs.planet_teeth] = 0.0  # the mesh harmonics are the same for every planet
+        y = np.fft.irfft(spec, n=ta.size)
+        parts.append(y / (np.sqrt(np.mean(y * y)) or 1.0))
+    return np.concatenate(parts)
+
+
+def _identify_planet(recording, at_speed, depth, duration, fs, chans) -> tuple[int | None, str]:
+    """Which planet: match the measured folded signature to the model's with the equivalent spall
+    on each planet, over every whole-tooth shift; named only when one planet clearly fits best."""
+    gs = at_speed.gear_set
+    per = 16
+    measured = _folded(recording, at_speed)
+    length = per * gs.planet_teeth
+    scores = {}
+    for n in range(1, gs.n_planets + 1):
+        model = _folded(
+            _simulated_recording(
+                equivalent_spall(at_speed, "planet", depth, planet=n),
+                max(duration, recording.duration),
+                fs,
+                chans,
+            ),
+            at_speed,
+        )
+        best = -1.0
+        for k in range(gs.planet_teeth):  # the tooth number is unknown: whole mesh periods
+            shifted = np.concatenate(
+                [np.roll(model[i : i + length], k * per) for i in range(0, model.size, length)]
+            )
+            best = max(
+                best, float(np.dot(measured, shifted) / (np.linalg.norm(measured) * np.linalg.norm(shifted)))
+            )
+        scores[n] = best
+    ranked = sorted(scores, key=scores.get, reverse=True)
+    top, second = scores[ranked[0]], scores[ranked[1]]
+    text = ", ".join(f"planet {n}: {scores[n]:.2f}" for n in sorted(scores))
+    if top > 0.5 and top - second > 0.15:
+        return ranked[0], (
+            f"identified from the mesh phase of the impacts (correlation with the model's "
+            f"signature per planet: {text}; carrier angle zero taken at planet 1)"
+        )
+    return None, (
+        f"not identified: the mesh phase of the impacts does not single out one planet "
+        f"(correlation per planet: {text}); it does not guess"
     )
 
 
@@ -557,18 +628,19 @@ def _severity(recording, at_speed, location, analysis, settings, duration, fs, c
     measured = analysis["excess"][location]
     if measured <= 0:
         return None, None
-    static = _static_deflection(at_speed)
-    depth = 0.05 * static
-    for _ in range(3):
-        sim = _simulated_recording(equivalent_spall(at_speed, location, depth), duration, fs, chans)
-        a = analyse(
-            sim,
+
+    def excess(rec) -> float:  # the same families and speed as the measurement
+        return analyse(
+            rec,
             at_speed,
             DiagnosisSettings(realizations=1),
             analysis["carrier_hz"],
             families=analysis["families"],
-        )
-        model = a["excess"][location]
+        )["excess"][location]
+
+    depth = 0.05 * _static_deflection(at_speed)
+    for _ in range(3):
+        model = excess(_simulated_recording(equivalent_spall(at_speed, location, depth), duration, fs, chans))
         if model <= 0:
             return None, None
         new = depth * math.sqrt(measured / model)
@@ -576,27 +648,25 @@ def _severity(recording, at_speed, location, analysis, settings, duration, fs, c
         depth = new
         if converged:
             break
-    # spread of the measured excess power under the record's noise: resample the noise floor
+    # spread of the measured excess power under the record's noise: fresh noise on the fitted model
     rng = np.random.default_rng(settings.seed + 1)
-    spread = []
     noise = {k: _noise_level(v, recording.fs) for k, v in recording.channels.items() if k in chans}
     clean = _simulated_recording(
         equivalent_spall(at_speed, location, depth), recording.duration, recording.fs, chans
     )
-    for _ in range(20):
-        noisy = Recording(
-            "resample",
-            clean.fs,
-            {k: v + rng.normal(scale=noise[k], size=v.size) for k, v in clean.channels.items()},
+    spread = [
+        max(
+            excess(
+                Recording(
+                    "resample",
+                    clean.fs,
+                    {k: v + rng.normal(scale=noise[k], size=v.size) for k, v in clean.channels.items()},
+                )
+            ),
+            0.0,
         )
-        e = analyse(
-            noisy,
-            at_speed,
-            DiagnosisSettings(realizations=1),
-            analysis["carrier_hz"],
-            families=analysis["families"],
-        )["excess"][location]
-        spread.append(max(e, 0.0))
+        for _ in range(20)
+    ]
     # the estimate scales as sqrt(excess power): its relative spread under the record's noise
     rel = np.sqrt(np.asarray(spread) / max(np.mean(spread), 1e-300))
     lo, hi = np.quantile(rel, [0.025, 0.975])
