@@ -110,7 +110,7 @@ def test_killed_worker_loses_no_case(tmp_path, cluster):
 
 
 def test_interrupted_client_resumes_only_the_missing_cases(tmp_path, cluster):
-    spec_path = _spec(tmp_path, num=6, duration=2.0)  # 18 cases
+    spec_path = _spec(tmp_path, num=16, duration=2.0)  # 48 cases: an interrupt always leaves work
     out, ref = tmp_path / "out", tmp_path / "ref"
     first = sweep(spec_path, out, scheduler=cluster.scheduler_address, stop_after=2)
     assert first.interrupted
@@ -120,9 +120,9 @@ def test_interrupted_client_resumes_only_the_missing_cases(tmp_path, cluster):
         n = len(list((out / "cases").glob("*.parquet")))
         stable, have = (stable + 1, n) if n == have else (0, n)
         time.sleep(0.2)
-    assert 2 <= have < 18
+    assert 2 <= have < 48
     second = sweep(spec_path, out, scheduler=cluster.scheduler_address)
-    assert second.skipped == have and second.done == 18 - have and not second.interrupted
+    assert second.skipped == have and second.done == 48 - have and not second.interrupted
     sweep(spec_path, ref, scheduler=cluster.scheduler_address)
     pd.testing.assert_frame_equal(_frame(out), _frame(ref))
 
