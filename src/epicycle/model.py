@@ -170,10 +170,6 @@ PER_PLANET = (
 )
 
 
-def kernel_output_size(n: int) -> int:
-    return len(PER_PLANET) * n + len(KERNEL_SCALARS)
-
-
 @njit(cache=True)
 def _evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.ndarray) -> None:
     """Right-hand side dy = f(t, y); when ``out`` is non-empty also the output channels."""
