@@ -22,7 +22,7 @@ from pathlib import Path
 
 warnings.simplefilter("ignore")
 
-from epicycle.fleet import cases, load_spec, run_case, sweep  # noqa: E402
+from epicycle.fleet import cases, load_spec, local_cluster, run_case, sweep  # noqa: E402
 
 SPEC = """
 name = "bench"
@@ -52,7 +52,7 @@ def write_spec(folder: Path, n: int, duration: float, fs: float, indicators: boo
 
 
 def main() -> None:
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=40)
@@ -78,9 +78,7 @@ def main() -> None:
         run_case({**task, "id": c.id, "params": c.params, "config": c.config})
     serial = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cluster = LocalCluster(
-        n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50
-    )
+    cluster = local_cluster(args.workers)  # the embedded cluster epicycle starts by default
     client = Client(cluster)
     client.run(
         lambda: __import__("epicycle.simulation").simulation.simulate(
@@ -88,6 +86,9 @@ def main() -> None:
         )
     )  # warm every worker
     startup = time.perf_counter() - t0
+    first = time.perf_counter()
+    sweep(spec_path, tmp / "first", client=client)  # the first sweep of a cluster warms its task path
+    first = time.perf_counter() - first
     out = tmp / "sweep"
     t0 = time.perf_counter()
     summary = sweep(spec_path, out, client=client)

@@ -414,14 +414,30 @@ def _finished(out_dir: Path, retry_failed: bool) -> set[str]:
     return done
 
 
+# dask starts workers with MALLOC_TRIM_THRESHOLD_=65536 (its pre-spawn environment). Any explicit
+# glibc threshold switches off the dynamic mmap threshold, so every large temporary array of a
+# simulation is mmap'd and unmapped again: measured 20 % slower per case. The embedded cluster keeps
+# dask's one-thread BLAS settings and leaves malloc at its defaults (it must be set before spawning).
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def local_cluster(workers: int):
+    """The embedded cluster: ``workers`` processes of one thread each (the solver holds a core)."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": WORKER_ENV}):
+        return LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+        )
+
+
 def _client(scheduler: str | None, workers: int):
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler:
         return Client(scheduler, timeout="20s"), None
-    cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-    )
+    cluster = local_cluster(workers)
     return Client(cluster), cluster
 
 
