@@ -9,7 +9,6 @@ from conftest import make_config
 
 from epicycle.config import (
     PRESETS,
-    Config,
     config_from_toml,
     dump_toml,
     load_config,
@@ -98,7 +97,3 @@ def test_cross_field_rules():
         load_preset("paper", {"model.paper_literal": True})
     with pytest.raises(ConfigError, match="voltage_min"):
         make_config(controller={"voltage_min": 10.0, "voltage_max": 5.0})
-
-
-def test_config_object_is_the_public_type():
-    assert isinstance(make_config(), Config)

@@ -187,7 +187,9 @@ def simulate(
 
     cfg = _load(config, preset, set_)
     if out_path is not None and out_path.suffix.lower() not in (".parquet", ".csv"):
-        raise _usage(f"--out {out_path}: use a .parquet or .csv file name")
+        from .errors import ConfigError
+
+        raise ConfigError(f"--out {out_path}: use a .parquet or .csv file name")
     cb, close = _progress_callback(not as_json and err.is_terminal)
     try:
         res = run(cfg, duration, fs, progress=cb)
@@ -686,12 +688,6 @@ def reproduce_paper_cmd(
 
 
 # ---------------------------------------------------------------------------- entry point
-def _usage(message: str) -> EpicycleError:
-    from .errors import ConfigError
-
-    return ConfigError(message)
-
-
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     err.print(f"warning: {message}")
 

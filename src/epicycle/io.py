@@ -37,45 +37,26 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     return path
 
 
-def read_table(path: str | Path, columns: list[str] | None = None):
-    """Read a CSV or Parquet table into a pandas DataFrame, checking the requested columns.
+def read_columns(path: str | Path, columns: list[str]) -> dict[str, np.ndarray]:
+    """Numeric columns of a data file (CSV, Parquet, MAT or TDMS, see :func:`read_recording`),
+    each required to exist and to be finite and complete.
 
-    Parameters
-    ----------
-    path : str or Path
-        ``.csv`` or ``.parquet`` file.
-    columns : list of str, optional
-        Columns that must exist and be numeric, finite and complete.
+    Raises
+    ------
+    DataError
+        Naming the file, the column and, for a bad cell, its row.
     """
-    import pandas as pd
-
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: file not found")
-    suffix = path.suffix.lower()
-    try:
-        if suffix == ".parquet":
-            frame = pd.read_parquet(path)
-        elif suffix in (".csv", ".txt"):
-            frame = pd.read_csv(path, comment=None)
-        else:
-            raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv or .parquet)")
-    except DataError:
-        raise
-    except Exception as err:  # pandas/pyarrow raise many types for a malformed file
-        raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
-    for col in columns or []:
-        if col not in frame.columns:
-            raise DataError(f"{path}: missing column {col!r} (columns: {', '.join(map(str, frame.columns))})")
-        values = pd.to_numeric(frame[col], errors="coerce")
-        bad = np.flatnonzero(~np.isfinite(values.to_numpy(dtype=float)))
-        if bad.size:
-            row = int(bad[0])
-            raise DataError(
-                f"{path}: column {col!r}, row {row + 1}: not a finite number ({frame[col].iloc[row]!r})"
-            )
-        frame[col] = values.astype(float)
-    return frame
+    cols = _columns_from_file(path)
+    out = {}
+    for col in columns:
+        if col not in cols:
+            avail = ", ".join(k for k in cols if not k.startswith("__"))
+            raise DataError(f"{path}: missing column {col!r} (columns: {avail})")
+        out[col] = _numeric(path, col, cols[col], "column")
+    return out
 
 
 def read_torque_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -83,9 +64,8 @@ def read_torque_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
     Between samples the torque is interpolated linearly; outside the record it is held constant.
     """
-    frame = read_table(path, ["time", "torque"])
-    t = frame["time"].to_numpy(dtype=float)
-    v = frame["torque"].to_numpy(dtype=float)
+    data = read_columns(path, ["time", "torque"])
+    t, v = data["time"], data["torque"]
     if t.size < 2:
         raise DataError(f"{path}: at least 2 rows are needed (found {t.size})")
     steps = np.diff(t)
@@ -103,9 +83,8 @@ def read_profile(
     Angle profiles cover one revolution (values outside [0, 360) wrap, duplicates are an error);
     time profiles must increase strictly. At least 4 rows.
     """
-    frame = read_table(path, [x_column, value_column])
-    x = frame[x_column].to_numpy(dtype=float)
-    v = frame[value_column].to_numpy(dtype=float)
+    data = read_columns(path, [x_column, value_column])
+    x, v = data[x_column], data[value_column]
     if x.size < 4:
         raise DataError(f"{path}: a profile needs at least 4 rows (found {x.size})")
     if domain == "time":
@@ -197,7 +176,7 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
     raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat or .tdms)")
 
 
-def _numeric(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
+def _numeric(path: Path, name: str, raw: np.ndarray, kind: str = "channel") -> np.ndarray:
     import pandas as pd
 
     values = pd.to_numeric(pd.Series(np.ravel(raw)), errors="coerce").to_numpy(dtype=float)
@@ -209,7 +188,7 @@ def _numeric(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
             if pd.isna(pd.Series(np.ravel(raw)).iloc[row])
             else f"not a number ({np.ravel(raw)[row]!r})"
         )
-        raise DataError(f"{path}: channel {name!r}, row {row + 1}: {what}")
+        raise DataError(f"{path}: {kind} {name!r}, row {row + 1}: {what}")
     return values
 
 

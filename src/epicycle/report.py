@@ -148,15 +148,11 @@ def defect_models(cfg) -> dict[str, tuple[str, Any]]:
     }
 
 
-def _mean_abs_planet(res, start):
-    return abs(res.mean("planet_speed_1", start))
-
-
 def _table_value(res, key: str, start: float) -> float:
     from .signal import thd
 
     if key == "planet_speed":
-        return _mean_abs_planet(res, start)
+        return abs(res.mean("planet_speed_1", start))
     if key.endswith("_thd"):
         x = res[key.removesuffix("_thd")][res.window(start)]
         return thd(x, res.fs, N_TONES).percent
