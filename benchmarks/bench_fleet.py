@@ -3,10 +3,11 @@
     python benchmarks/bench_fleet.py                 # 40 cases of 2 s model time, 2 workers
     python benchmarks/bench_fleet.py --memory 10000  # also: 10 000 short cases, client peak memory
 
-Reported: serial wall time of the same cases run in this process (the baseline), the sweep's wall
-time on the embedded LocalCluster of 2 worker processes in steady state (the cluster's second sweep
-of the same cases; start-up and the first sweep, which pays about a second of warm-up, reported
-separately), the ratio, and the per-task overhead (workers × wall − Σ task times)/cases.
+Reported, as medians over interleaved repeats (serial, sweep, serial, sweep, ...): the wall time of
+a serial loop over the cases in this process (the baseline, after one warm-up case), the wall time
+of a sweep of the same cases on the embedded LocalCluster of 2 worker processes (each warmed up by
+its preload before it takes tasks, as the baseline is; cluster start-up reported separately), the
+ratio, the first sweep's ratio, and the per-task overhead (workers × wall − Σ task times)/cases.
 With --memory: the client's peak resident memory over a sweep of that many summary-only cases.
 """
 
@@ -59,6 +60,7 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=40)
     ap.add_argument("--duration", type=float, default=2.0, help="model time per case, s")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved serial/sweep repeats")
     ap.add_argument("--memory", type=int, default=0, help="also run this many short cases")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
@@ -74,40 +76,42 @@ def main() -> None:
         "out_dir": str(serial_dir),
     }
     run_case({**task, "id": "warmup", "params": {}, "config": todo[0].config})  # compile/load once
-    t0 = time.perf_counter()
-    for c in todo:
-        run_case({**task, "id": c.id, "params": c.params, "config": c.config})
-    serial = time.perf_counter() - t0
+
+    def serial_loop() -> float:
+        t0 = time.perf_counter()
+        for c in todo:
+            run_case({**task, "id": c.id, "params": c.params, "config": c.config})
+        return time.perf_counter() - t0
+
     t0 = time.perf_counter()
     cluster = local_cluster(args.workers)  # the embedded cluster epicycle starts by default
     client = Client(cluster)
-    client.run(
-        lambda: __import__("epicycle.simulation").simulation.simulate(
-            __import__("epicycle").load_preset("paper"), 0.01, 1000
-        )
-    )  # warm every worker
     startup = time.perf_counter() - t0
-    first = time.perf_counter()
-    sweep(spec_path, tmp / "first", client=client)  # the first sweep of a cluster warms its task path
-    first = time.perf_counter() - first
-    out = tmp / "sweep"
-    t0 = time.perf_counter()
-    summary = sweep(spec_path, out, client=client)
-    parallel = time.perf_counter() - t0
-    busy = sum(summary.task_times_s)
-    overhead = (args.workers * parallel - busy) / args.cases
+    serial, parallel, overhead, task_median = [], [], [], []
+    for rep in range(args.repeats):  # interleaved, so that both see the same machine noise
+        serial.append(serial_loop())
+        t0 = time.perf_counter()
+        summary = sweep(spec_path, tmp / f"sweep-{rep}", client=client)
+        parallel.append(time.perf_counter() - t0)
+        overhead.append((args.workers * parallel[-1] - sum(summary.task_times_s)) / args.cases)
+        task_median.append(statistics.median(summary.task_times_s))
+    ratios = [s / p for s, p in zip(serial, parallel, strict=True)]
+    med = statistics.median
     print(
         f"{args.cases} cases of {args.duration:g} s model time at 10 kHz (paper preset), "
-        f"median task {statistics.median(summary.task_times_s):.3f} s"
+        f"median task {med(task_median):.3f} s; {args.repeats} interleaved repeats"
     )
-    print(f"serial loop in this process: {serial:.2f} s")
+    print(f"embedded cluster start-up, {args.workers} warmed workers: {startup:.1f} s (not included below)")
+    print(f"serial loop in this process: median {med(serial):.2f} s")
     print(
-        f"embedded cluster, {args.workers} workers: {parallel:.2f} s "
-        f"(steady state: the cluster's second sweep; start-up and warm-up {startup:.1f} s and the "
-        f"first sweep's {first:.2f} s not included)"
+        f"sweep on the embedded cluster: median {med(parallel):.2f} s "
+        f"(its first sweep {parallel[0]:.2f} s)"
     )
-    print(f"throughput ratio: {serial / parallel:.2f}x   (target ≥ 1.8x)")
-    print(f"per-task overhead: {1000 * overhead:.1f} ms   (target < 50 ms)")
+    print(
+        f"throughput ratio: median {med(ratios):.2f}x, range {min(ratios):.2f}-{max(ratios):.2f}x, "
+        f"first sweep {ratios[0]:.2f}x   (target ≥ 1.8x)"
+    )
+    print(f"per-task overhead: median {1000 * med(overhead):.1f} ms   (target < 50 ms)")
     if args.memory:
         spec_m = write_spec(tmp, args.memory, 0.05, 1000.0, False)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

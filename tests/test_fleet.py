@@ -12,7 +12,16 @@ import pytest
 
 from epicycle.cli import main
 from epicycle.errors import ConfigError
-from epicycle.fleet import cases, collect_table, fleet_diagnose, load_spec, run_case, status, sweep
+from epicycle.fleet import (
+    cases,
+    collect_table,
+    fleet_diagnose,
+    load_spec,
+    local_cluster,
+    run_case,
+    status,
+    sweep,
+)
 
 SPEC = """
 name = "test"
@@ -43,18 +52,27 @@ def _spec(tmp_path, name="spec.toml", duration=0.5, num=2, extra=""):
 
 @pytest.fixture(scope="module")
 def cluster():
-    from distributed import LocalCluster
-
-    c = LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        host="127.0.0.1",
-        silence_logs=50,
-    )
+    c = local_cluster(2)  # the embedded cluster the CLI starts: worker processes on loopback
+    assert c.scheduler_address.startswith("tcp://127.0.0.1:")
     yield c
     c.close()
+
+
+def test_embedded_workers_are_warmed_and_keep_malloc_defaults(cluster):
+    from distributed import Client
+
+    def probe():
+        import os
+        import sys
+
+        return (
+            all(m in sys.modules for m in ("epicycle.simulation", "scipy.signal", "pyarrow.parquet")),
+            os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            os.environ.get("OMP_NUM_THREADS"),
+        )
+
+    with Client(cluster.scheduler_address) as client:
+        assert set(client.run(probe).values()) == {(True, None, "1")}
 
 
 def _frame(out):

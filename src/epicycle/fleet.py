@@ -421,14 +421,50 @@ def _finished(out_dir: Path, retry_failed: bool) -> set[str]:
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
+def warm_up() -> float:
+    """Import and load everything a case needs (solver kernel, signal analysis, Parquet writer) by
+    running one short case; returns the seconds it took. Without it a worker's first case pays
+    about 0.7 s of imports on top of the solver's compiled-code load."""
+    import tempfile
+
+    from .config import load_preset
+
+    t0 = time.perf_counter()
+    cfg = load_preset("paper", {"solver.initial_state": "operating_point"})
+    task = {
+        "id": "warm-up",
+        "params": {},
+        "config": cfg.model_dump(mode="json"),
+        "run": RunSpec(duration=0.05).model_dump(),
+        "record": RecordSpec().model_dump(),
+        "seed": 0,
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "cases").mkdir()
+        run_case({**task, "out_dir": tmp})
+    return time.perf_counter() - t0
+
+
+def dask_setup(worker) -> None:
+    """Dask preload hook (``dask worker ADDRESS --preload epicycle.fleet``): warm the worker up
+    before it registers, so that no sweep's first tasks pay for imports."""
+    warm_up()
+
+
 def local_cluster(workers: int):
-    """The embedded cluster: ``workers`` processes of one thread each (the solver holds a core)."""
+    """The embedded cluster: ``workers`` processes of one thread each (the solver holds a core),
+    each warmed up (:func:`warm_up`) before it takes tasks, also when the nanny restarts it."""
     import dask
     from distributed import LocalCluster
 
     with dask.config.set({"distributed.nanny.pre-spawn-environ": WORKER_ENV}):
         return LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=40,
+            preload=["epicycle.fleet"],
         )
 
 
