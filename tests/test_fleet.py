@@ -124,7 +124,7 @@ def test_killed_worker_loses_no_case(tmp_path, cluster):
     t = collect_table(out)
     assert summary.done + summary.failed == 12
     assert len(t) == 12 and t["case_id"].is_unique and (t["status"] == "ok").all()
-    assert not list((out / "cases").glob(".*tmp"))
+    assert not list((out / "cases").rglob(".*tmp"))
 
 
 def test_interrupted_client_resumes_only_the_missing_cases(tmp_path, cluster):
@@ -135,7 +135,7 @@ def test_interrupted_client_resumes_only_the_missing_cases(tmp_path, cluster):
     # tasks already running when the client left still finish and write their rows: let them settle
     have, stable = -1, 0
     while stable < 5:
-        n = len(list((out / "cases").glob("*.parquet")))
+        n = len(list((out / "cases").rglob("*.parquet")))
         stable, have = (stable + 1, n) if n == have else (0, n)
         time.sleep(0.2)
     assert 2 <= have < 48
@@ -163,6 +163,66 @@ def test_failures_are_recorded_and_the_sweep_goes_on(tmp_path, cluster):
     stiff = t[t["param.generator.inductance"] == 1e-13]
     assert (stiff["status"] == "failed").all() and stiff["reason"].str.contains("integration failed").all()
     assert (t[t["param.generator.inductance"] == 1.5e-3]["status"] == "ok").all()
+
+
+@pytest.fixture(scope="module")
+def fragile_cluster():
+    """One worker, and dask gives a task up the first time its worker dies (default: the fourth)."""
+    import dask
+    import distributed  # noqa: F401  (its config defaults must be loaded before they are overridden)
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        c = local_cluster(1)
+    yield c
+    c.close()
+
+
+def _kill_worker_after_first_row(cluster, out):
+    """Kill the cluster's worker process as soon as the first case row appears (from a thread)."""
+    import threading
+
+    from distributed import Client
+
+    with Client(cluster.scheduler_address) as client:
+        pid = next(iter(client.run(os.getpid).values()))
+
+    def watch():
+        deadline = time.time() + 60
+        while time.time() < deadline and not list((out / "cases").rglob("*.parquet")):
+            time.sleep(0.005)
+        os.kill(pid, signal.SIGKILL)
+
+    thread = threading.Thread(target=watch, daemon=True)
+    thread.start()
+    return thread
+
+
+def test_a_batch_whose_worker_died_is_rerun_case_by_case(tmp_path, fragile_cluster):
+    spec_path = _spec(tmp_path, duration=2.0, num=2)  # 6 cases, all in one task
+    out = tmp_path / "out"
+    watcher = _kill_worker_after_first_row(fragile_cluster, out)
+    summary = sweep(spec_path, out, scheduler=fragile_cluster.scheduler_address, batch=6)
+    watcher.join()
+    t = collect_table(out)
+    assert summary.done == 6 and summary.failed == 0
+    assert len(t) == 6 and t["case_id"].is_unique and (t["status"] == "ok").all()
+
+
+def test_a_case_whose_worker_died_is_recorded_failed_and_retried(tmp_path, fragile_cluster):
+    spec_path = _spec(tmp_path, duration=2.0, num=2)
+    out = tmp_path / "out"
+    watcher = _kill_worker_after_first_row(fragile_cluster, out)
+    summary = sweep(spec_path, out, scheduler=fragile_cluster.scheduler_address, batch=1)
+    watcher.join()
+    t = collect_table(out)
+    lost = t[t["status"] == "failed"]
+    assert summary.failed == len(lost) >= 1 and summary.done + summary.failed == 6
+    assert len(t) == 6 and t["case_id"].is_unique
+    assert lost["reason"].str.startswith("KilledWorker: ").all()
+    again = sweep(spec_path, out, scheduler=fragile_cluster.scheduler_address, retry_failed=True)
+    assert again.skipped == 6 - len(lost) and again.done == len(lost)
+    assert status(out) == {"total": 6, "ok": 6, "failed": 0, "remaining": 0}
+    assert (collect_table(out)["status"] == "ok").all()
 
 
 @pytest.mark.parametrize(

@@ -20,7 +20,8 @@ temporary name renamed into place, and returns a short status. So:
   ``failed`` and the reason; the others go on.
 
 Layout of the output folder: ``spec.toml`` (the spec), ``cases.json`` (every case's id and
-parameters), ``cases/<id>.parquet`` (one row per finished case), ``signals/<id>.parquet`` (when
+parameters), ``cases/status=ok|failed/<id>.parquet`` (one row per finished case: a hive-partitioned Parquet
+dataset), ``signals/<id>.parquet`` (when
 signals are recorded). ``collect`` concatenates the rows into one table.
 """
 
@@ -255,14 +256,42 @@ def cases(spec: SweepSpec, base) -> list[Case]:
 
 
 # ---------------------------------------------------------------------------- tasks (run on workers)
-def _write_row(path: Path, row: dict[str, Any]) -> None:
+STATUSES = ("ok", "failed")
+
+
+def _row_path(out_dir: Path, case_id: str, status: str) -> Path:
+    """Where a case's row lives: ``cases/status=<status>/<id>.parquet`` (a hive-partitioned dataset)."""
+    return out_dir / "cases" / f"status={status}" / f"{case_id}.parquet"
+
+
+def _base_row(task: dict[str, Any]) -> dict[str, Any]:
+    """The identifying columns of a task's row (status ``ok`` until something fails)."""
+    row: dict[str, Any] = {"case_id": task["id"], "status": "ok", "reason": ""}
+    if "file" in task:
+        row["file"] = task["file"]
+    row.update({f"param.{k}": v for k, v in task.get("params", {}).items()})
+    row.update({"config_hash": task["id"], "version": __version__})
+    if "seed" in task:
+        row["seed"] = task["seed"]
+    return row
+
+
+def _write_row(out_dir: Path, row: dict[str, Any]) -> None:
+    """Write a case's row atomically into its status partition (a succeeded retry replaces the
+    failed row)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     from .io import atomic_write
 
+    row = dict(row)
+    status = row.pop("status")
+    path = _row_path(out_dir, row["case_id"], status)
+    path.parent.mkdir(parents=True, exist_ok=True)
     table = pa.table({k: [v] for k, v in row.items()})
     atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+    if status == "ok":
+        _row_path(out_dir, row["case_id"], "failed").unlink(missing_ok=True)
 
 
 def _indicators(res, start: float, channels: list[str]) -> dict[str, float]:
@@ -291,9 +320,7 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     out_dir = Path(task["out_dir"])
-    row: dict[str, Any] = {"case_id": task["id"], "status": "ok", "reason": ""}
-    row.update({f"param.{k}": v for k, v in task["params"].items()})
-    row.update({"config_hash": task["id"], "version": __version__, "seed": task["seed"]})
+    row = _base_row(task)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", GeometryWarning)
@@ -323,13 +350,8 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
     except Exception as err:  # a bug or a library failure: recorded, the sweep goes on
         row.update(status="failed", reason=f"{type(err).__name__}: {err}")
     row["wall_time_s"] = time.perf_counter() - t0
-    _write_row(out_dir / "cases" / f"{task['id']}.parquet", row)
-    return {
-        "case_id": task["id"],
-        "status": row["status"],
-        "reason": row["reason"],
-        "wall_time_s": row["wall_time_s"],
-    }
+    _write_row(out_dir, row)
+    return _short(row)
 
 
 def run_record(task: dict[str, Any]) -> dict[str, Any]:
@@ -342,7 +364,7 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
     from .io import read_recording
 
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"case_id": task["id"], "status": "ok", "reason": "", "file": task["file"]}
+    row = _base_row(task)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", GeometryWarning)
@@ -367,14 +389,13 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
     except Exception as err:
         row.update(status="failed", reason=f"{type(err).__name__}: {err}")
     row["wall_time_s"] = time.perf_counter() - t0
-    row["version"] = __version__
-    _write_row(Path(task["out_dir"]) / "cases" / f"{task['id']}.parquet", row)
-    return {
-        "case_id": task["id"],
-        "status": row["status"],
-        "reason": row["reason"],
-        "wall_time_s": row["wall_time_s"],
-    }
+    _write_row(Path(task["out_dir"]), row)
+    return _short(row)
+
+
+def _short(row: dict[str, Any]) -> dict[str, Any]:
+    """What a task returns to the client: the status, never the outputs."""
+    return {k: row[k] for k in ("case_id", "status", "reason", "wall_time_s")}
 
 
 def run_batch(fn_name: str, tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -402,16 +423,16 @@ class SweepSummary:
         return self.total - self.skipped - self.done - self.failed
 
 
-def _finished(out_dir: Path, retry_failed: bool) -> set[str]:
-    done = set()
-    for f in (out_dir / "cases").glob("*.parquet"):
-        if retry_failed:
-            import pyarrow.parquet as pq
+def _ids(out_dir: Path) -> dict[str, set[str]]:
+    """The case ids with a row, per status (a directory listing: no file is opened)."""
+    ids = {st: {f.stem for f in (out_dir / "cases" / f"status={st}").glob("*.parquet")} for st in STATUSES}
+    ids["failed"] -= ids["ok"]  # a retry that succeeded before its failed row was removed
+    return ids
 
-            if pq.read_table(f, columns=["status"]).column("status")[0].as_py() != "ok":
-                continue
-        done.add(f.stem)
-    return done
+
+def _finished(out_dir: Path, retry_failed: bool) -> set[str]:
+    ids = _ids(out_dir)
+    return ids["ok"] if retry_failed else ids["ok"] | ids["failed"]
 
 
 # dask starts workers with MALLOC_TRIM_THRESHOLD_=65536 (its pre-spawn environment). Any explicit
@@ -426,11 +447,15 @@ def warm_up() -> float:
     running one short case; returns the seconds it took. Without it a worker's first case pays
     about 0.7 s of imports on top of the solver's compiled-code load."""
     import tempfile
+    import warnings
 
     from .config import load_preset
+    from .errors import GeometryWarning
 
     t0 = time.perf_counter()
-    cfg = load_preset("paper", {"solver.initial_state": "operating_point"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GeometryWarning)  # the paper preset's, known and documented
+        cfg = load_preset("paper", {"solver.initial_state": "operating_point"})
     task = {
         "id": "warm-up",
         "params": {},
@@ -440,7 +465,6 @@ def warm_up() -> float:
         "seed": 0,
     }
     with tempfile.TemporaryDirectory() as tmp:
-        (Path(tmp) / "cases").mkdir()
         run_case({**task, "out_dir": tmp})
     return time.perf_counter() - t0
 
@@ -462,7 +486,7 @@ def local_cluster(workers: int):
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address="127.0.0.1:0",  # any free loopback port: two sweeps may run at once
             silence_logs=40,
             preload=["epicycle.fleet"],
         )
@@ -475,6 +499,36 @@ def _client(scheduler: str | None, workers: int):
         return Client(scheduler, timeout="20s"), None
     cluster = local_cluster(workers)
     return Client(cluster), cluster
+
+
+def _lost(group: list[dict[str, Any]], err: Exception, out_dir: Path, resubmit) -> list[dict[str, Any]]:
+    """Account for a task dask gave up on (``KilledWorker``: its worker process died, by default
+    four times, running it — out of memory, a crash). Cases of a batch that wrote their rows before
+    that count as what they wrote, the batch's other cases are resubmitted one per task so that a
+    single bad case cannot fail its neighbours, and a lone case is recorded as failed with the
+    reason. Returns the results to count now."""
+    import pyarrow.parquet as pq
+
+    ids = _ids(out_dir)
+    counted, rest = [], []
+    for t in group:
+        st = next((st for st in STATUSES if t["id"] in ids[st]), None)
+        if st is None:
+            rest.append(t)
+            continue
+        row = pq.read_table(_row_path(out_dir, t["id"], st), columns=["reason", "wall_time_s"]).to_pylist()[0]
+        counted.append({"case_id": t["id"], "status": st, **row})
+    if len(group) > 1:
+        for t in rest:
+            resubmit([t])
+        return counted
+    reason = str(err).split(". ")[0].strip()
+    for t in rest:
+        row = _base_row(t)
+        row.update(status="failed", reason=f"{type(err).__name__}: {reason}", wall_time_s=math.nan)
+        _write_row(out_dir, row)
+        counted.append(_short(row))
+    return counted
 
 
 def execute(
@@ -513,19 +567,25 @@ def execute(
             client, cluster = _client(scheduler, workers)
         n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
         size = batch or max(1, min(8, math.ceil(len(todo) / (8 * n_workers))))
-        groups = [todo[i : i + size] for i in range(0, len(todo), size)]
-        futures = []
+        groups: dict[str, list[dict[str, Any]]] = {}
+
+        def submit(group: list[dict[str, Any]]):
+            key = f"epicycle-{group[0]['id']}-{len(group)}"
+            groups[key] = group
+            return client.submit(run_batch, fn.__name__, group, key=key, pure=False)
+
+        futures = as_completed()
         try:
-            futures = client.map(
-                run_batch,
-                [fn.__name__] * len(groups),
-                groups,
-                key=[f"epicycle-{g[0]['id']}-{len(g)}" for g in groups],
-                pure=False,
-            )
-            for fut in as_completed(futures):
-                for r in fut.result():
-                    times.append(r["wall_time_s"])
+            for i in range(0, len(todo), size):
+                futures.add(submit(todo[i : i + size]))
+            for fut in futures:
+                try:
+                    results = fut.result()
+                except Exception as err:  # the task itself failed: its worker died too often
+                    results = _lost(groups[fut.key], err, out_dir, lambda g: futures.add(submit(g)))
+                for r in results:
+                    if not math.isnan(r["wall_time_s"]):
+                        times.append(r["wall_time_s"])
                     if r["status"] == "ok":
                         done += 1
                     else:
@@ -540,7 +600,7 @@ def execute(
             interrupted = True
         finally:
             if interrupted:
-                client.cancel(futures)
+                client.cancel(list(futures.futures))
             if own:
                 client.close()
                 if cluster is not None:
@@ -571,7 +631,7 @@ def sweep(
     out.mkdir(parents=True, exist_ok=True)
     text = Path(spec_path).read_text("utf-8")
     prior = out / "spec.toml"
-    if prior.exists() and prior.read_text("utf-8") != text and any((out / "cases").glob("*.parquet")):
+    if prior.exists() and prior.read_text("utf-8") != text and any((out / "cases").rglob("*.parquet")):
         raise ConfigError(f"{out}: holds a different sweep (spec.toml differs); use another --out")
     atomic_write(prior, lambda tmp: tmp.write_text(text, "utf-8"))
     manifest = [{"id": c.id, "params": c.params} for c in all_cases]
@@ -594,31 +654,47 @@ def sweep(
 
 
 def status(out_dir: str | Path) -> dict[str, Any]:
-    """Counts of a sweep folder: total cases, finished ok, failed, remaining."""
+    """Counts of a sweep folder: total cases, finished ok, failed, remaining (from the file
+    names alone, so instant for any number of cases)."""
     out = Path(out_dir)
     if not (out / "cases.json").exists():
         raise DataError(f"{out}: not a sweep folder (no cases.json)")
     total = len(json.loads((out / "cases.json").read_text()))
-    table = collect_table(out) if any((out / "cases").glob("*.parquet")) else None
-    ok = int((table["status"] == "ok").sum()) if table is not None else 0
-    failed = int((table["status"] != "ok").sum()) if table is not None else 0
+    ids = _ids(out)
+    ok, failed = len(ids["ok"]), len(ids["failed"])
     return {"total": total, "ok": ok, "failed": failed, "remaining": total - ok - failed}
 
 
 def collect_table(out_dir: str | Path):
-    """All finished rows of a sweep or fleet folder as one pandas DataFrame, in case order."""
-    import pandas as pd
+    """All finished rows of a sweep or fleet folder as one pandas DataFrame, in case order.
+
+    The rows form a hive-partitioned Parquet dataset (``cases/status=ok|failed/<id>.parquet``)
+    whose files need not share columns (a failed case has no outputs); they are read under the
+    union of their schemas, missing values as nulls."""
+    import pyarrow as pa
+    import pyarrow.dataset as ds
+    import pyarrow.parquet as pq
 
     out = Path(out_dir)
-    files = sorted((out / "cases").glob("*.parquet"))
+    ids = _ids(out)
+    files = [str(_row_path(out, i, st)) for st in STATUSES for i in sorted(ids[st])]
     if not files:
         raise DataError(f"{out}: no finished cases")
-    frame = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    try:
+        schema = pa.unify_schemas([pq.read_schema(f) for f in files], promote_options="permissive")
+        schema = schema.append(pa.field("status", pa.string()))
+        data = ds.dataset(
+            files, schema=schema, format="parquet", partitioning="hive", partition_base_dir=str(out / "cases")
+        )
+        frame = data.to_table().to_pandas()
+    except (pa.ArrowException, OSError) as err:
+        raise DataError(f"{out}: cannot read the case rows: {err}") from None
     order = out / "cases.json"
     if order.exists():
         rank = {c["id"]: i for i, c in enumerate(json.loads(order.read_text()))}
         frame = frame.assign(_o=frame["case_id"].map(rank)).sort_values("_o").drop(columns="_o")
-    return frame.reset_index(drop=True)
+    cols = ["case_id", "status", *[c for c in frame.columns if c not in ("case_id", "status")]]
+    return frame[cols].reset_index(drop=True)
 
 
 def collect(out_dir: str | Path, path: str | Path) -> Path:
