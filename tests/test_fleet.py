@@ -139,8 +139,14 @@ def test_interrupted_client_resumes_only_the_missing_cases(tmp_path, cluster):
         stable, have = (stable + 1, n) if n == have else (0, n)
         time.sleep(0.2)
     assert 2 <= have < 48
+    # what a writer killed mid-write leaves (atomic_write's temporary), and one still being written
+    stale, fresh = out / "cases" / "status=ok" / ".a.parquet.x.tmp", out / "cases" / ".b.parquet.y.tmp"
+    stale.write_bytes(b"PAR1")
+    fresh.write_bytes(b"PAR1")
+    os.utime(stale, (time.time() - 3600, time.time() - 3600))
     second = sweep(spec_path, out, scheduler=cluster.scheduler_address)
     assert second.skipped == have and second.done == 48 - have and not second.interrupted
+    assert not stale.exists() and fresh.exists()
     sweep(spec_path, ref, scheduler=cluster.scheduler_address)
     pd.testing.assert_frame_equal(_frame(out), _frame(ref))
 

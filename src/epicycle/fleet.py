@@ -430,6 +430,20 @@ def _ids(out_dir: Path) -> dict[str, set[str]]:
     return ids
 
 
+STALE_TEMPORARY_S = 300.0
+
+
+def _remove_stale_temporaries(out_dir: Path) -> None:
+    """Delete temporary files a killed writer left (``atomic_write``'s ``.NAME.*.tmp``). A row or
+    a signal file is written within seconds, so one older than ``STALE_TEMPORARY_S`` has no writer
+    left; younger ones may belong to tasks of an interrupted client that are still finishing."""
+    now = time.time()
+    for folder in (out_dir / "cases", out_dir / "signals"):
+        for f in folder.rglob(".*.tmp"):
+            if now - f.stat().st_mtime > STALE_TEMPORARY_S:
+                f.unlink(missing_ok=True)
+
+
 def _finished(out_dir: Path, retry_failed: bool) -> set[str]:
     ids = _ids(out_dir)
     return ids["ok"] if retry_failed else ids["ok"] | ids["failed"]
@@ -552,6 +566,7 @@ def execute(
     from distributed import as_completed
 
     (out_dir / "cases").mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(out_dir)
     finished = _finished(out_dir, retry_failed)
     todo = [t for t in tasks if t["id"] not in finished]
     skipped = len(tasks) - len(todo)
