@@ -104,8 +104,7 @@ def main() -> None:
     print(f"embedded cluster start-up, {args.workers} warmed workers: {startup:.1f} s (not included below)")
     print(f"serial loop in this process: median {med(serial):.2f} s")
     print(
-        f"sweep on the embedded cluster: median {med(parallel):.2f} s "
-        f"(its first sweep {parallel[0]:.2f} s)"
+        f"sweep on the embedded cluster: median {med(parallel):.2f} s (its first sweep {parallel[0]:.2f} s)"
     )
     print(
         f"throughput ratio: median {med(ratios):.2f}x, range {min(ratios):.2f}-{max(ratios):.2f}x, "
