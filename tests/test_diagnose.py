@@ -73,7 +73,11 @@ def test_detects_locates_and_sizes(paper, defect):
     assert lo <= res.severity <= hi
     # 34 planet teeth, 3 planets: impacts at distinct mesh phases; without a carrier angle the
     # diagnosis cannot resolve them and says so
-    assert res.planet is None and "needs a carrier angle" in res.planet_reason
+    assert res.planet is None
+    if defect.gear == "planet":
+        assert "needs a carrier angle" in res.planet_reason
+    else:
+        assert res.planet_reason == f"not applicable: the defect is located on the {defect.gear}"
     assert {"detected", "location", "planet", "severity", "severity_interval", "indicators"} <= set(
         res.as_dict()
     )

@@ -405,6 +405,18 @@ class SolverConfig(_Section):
     max_steps_per_chunk: Annotated[int, Field(ge=100)] = 5_000_000
 
 
+class VibrationConfig(_Section):
+    """A transducer fixed on the ring (the ``vibration`` channel; see :mod:`epicycle.vibration`)."""
+
+    sensor_angle_deg: float = Field(
+        default=0.0, description="transducer position on the ring, degrees from planet 1 at t = 0"
+    )
+    window_span_deg: Annotated[float, Field(gt=0, le=360)] = Field(
+        default=360.0,
+        description="angular span of the Hann transmission window, degrees (McFadden & Smith 1985)",
+    )
+
+
 class Config(_Section):
     """A complete, validated simulation configuration."""
 
@@ -419,6 +431,7 @@ class Config(_Section):
     defects: tuple[Defect, ...] = ()
     model: ModelConfig = ModelConfig()
     solver: SolverConfig = SolverConfig()
+    vibration: VibrationConfig = VibrationConfig()
 
     @model_validator(mode="after")
     def _cross_checks(self) -> Config:

@@ -455,7 +455,9 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
     Parameters
     ----------
     recording : Recording
-        The measured record (:func:`epicycle.io.read_recording`).
+        The measured record (:func:`epicycle.io.read_recording`). Every channel except
+        ``vibration`` is analysed as a machine current; a ``vibration`` channel (a transducer
+        on the ring at ``config.vibration``) together with a carrier angle names the planet.
     config : Config
         The gearbox model (geometry, machines, nominal speed).
     baseline : Recording, optional
@@ -477,6 +479,16 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
 
 
 def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
+    from .io import Recording
+
+    full = recording
+    currents = {k: v for k, v in recording.channels.items() if k != "vibration"}
+    if not currents:
+        raise DataError(
+            f"{recording.source}: no current channel; defects are detected, located and sized from "
+            "machine currents, and a 'vibration' channel only serves to name the planet"
+        )
+    recording = Recording(recording.source, recording.fs, currents, recording.carrier_angle)
     carrier_hz, source = estimate_carrier_hz(recording, config)
     at_speed = config_at_speed(config.model_copy(update={"defects": ()}), carrier_hz)
     gs = config.gear_set
@@ -493,14 +505,20 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
     ratios = {loc: a["statistics"][loc] / a["thresholds"][loc] for loc in LOCATIONS}
     detected = any(r > 1 for r in ratios.values())
     location = max(ratios, key=ratios.get) if detected else None
-    planet_reason = _planet_reason(config, recording)
+    planet_reason = (
+        _planet_reason(config, full)
+        if location in ("planet", None)
+        else f"not applicable: the defect is located on the {location}"
+    )
     severity = interval = planet = None
     if detected:
         severity, interval = _severity(
             recording, at_speed, location, a, settings, sim_duration, sim_fs, chans
         )
         identifiable = location == "planet" and planet_reason.startswith("not identified")
-        if identifiable and severity is not None and recording.carrier_angle is not None:
+        if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
+            planet, planet_reason = _identify_planet_from_vibration(full, at_speed)
+        elif identifiable and severity is not None and recording.carrier_angle is not None:
             planet, planet_reason = _identify_planet(
                 recording, at_speed, severity, sim_duration, sim_fs, chans
             )
@@ -524,6 +542,10 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
     )
 
 
+PLANET_RATIO = 1.3  # windowed-average RMS of the named planet over the next one
+MIN_PLANET_TURNS = 8  # planet turns relative to the carrier for the windowed averages
+
+
 def _planet_reason(config, recording) -> str:
     """Why the planet is or is not named (see docs/diagnosis.md).
 
@@ -537,6 +559,11 @@ def _planet_reason(config, recording) -> str:
     gs = config.gear_set
     if gs.n_planets == 1:
         return "the set has one planet"
+    if "vibration" in recording.channels and recording.carrier_angle is not None:
+        return (
+            "not identified: a ring-mounted transducer hears each planet loudest as it passes; the "
+            "signature did not single one out, so it does not name a planet"
+        )
     phases = sorted(
         {round((gs.planet_teeth * psi / (2 * math.pi)) % 1.0, 9) % 1.0 for psi in planet_positions(gs)}
     )
@@ -556,6 +583,66 @@ def _planet_reason(config, recording) -> str:
     return (
         f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
         "of a mesh period); the signature did not single one out, so it does not name a planet"
+    )
+
+
+def _planet_averages(recording, config) -> dict[int, float]:
+    """McFadden's windowed averages of the ``vibration`` channel, one per planet: each sample is
+    weighted by a Hann window of span 2π/N around the moment planet n passes the transducer
+    (``vibration.sensor_angle_deg``, carrier angle zero at planet 1), and averaged synchronously
+    with the planets' rotation relative to the carrier (``Z_r·θ_c/Z_p``: Z_p mesh periods per turn).
+    Returns the RMS of each planet's average once the mesh harmonics (orders that are multiples of
+    Z_p) and DC are removed: what is left is what that planet's own teeth add.
+
+    McFadden 1994, "Window functions for the calculation of the time domain averages of the
+    vibration of the individual planet gears and sun gear in an epicyclic gearbox", J. Vib. Acoust.
+    116:179-187.
+    """
+    from .geometry import planet_positions
+    from .vibration import transmission_window
+
+    gs = config.gear_set
+    theta = recording.carrier_angle
+    phi = theta * gs.ring_teeth / gs.planet_teeth
+    per = 16 * gs.planet_teeth
+    turns = int((phi[-1] - phi[0]) // (2 * math.pi))
+    grid = phi[0] + np.arange(turns * per) * (2 * math.pi / per)
+    x = np.interp(grid, phi, recording["vibration"]).reshape(turns, per)
+    at = np.interp(grid, phi, theta).reshape(turns, per) - math.radians(config.vibration.sensor_angle_deg)
+    out = {}
+    for n, psi in enumerate(planet_positions(gs), start=1):
+        w = transmission_window(at + psi, 2 * math.pi / gs.n_planets)
+        avg = (w * x).sum(axis=0) / np.maximum(w.sum(axis=0), 1e-300)
+        spec = np.fft.rfft(avg - avg.mean())
+        spec[:: gs.planet_teeth] = 0.0
+        out[n] = float(np.sqrt(np.mean(np.fft.irfft(spec, n=per) ** 2)))
+    return out
+
+
+def _identify_planet_from_vibration(recording, config) -> tuple[int | None, str]:
+    """Which planet, from a ring-mounted transducer: the planet whose windowed average carries
+    clearly the most non-mesh content (ratio to the next at least ``PLANET_RATIO``)."""
+    gs = config.gear_set
+    span = recording.carrier_angle[-1] - recording.carrier_angle[0]
+    turns = span * gs.ring_teeth / gs.planet_teeth / (2 * math.pi)
+    if turns < MIN_PLANET_TURNS:
+        return None, (
+            f"not identified: the record covers {turns:.1f} planet turns relative to the "
+            f"carrier; the windowed averages need at least {MIN_PLANET_TURNS}"
+        )
+    rms = _planet_averages(recording, config)
+    ranked = sorted(rms, key=rms.get, reverse=True)
+    ratio = rms[ranked[0]] / max(rms[ranked[1]], 1e-300)
+    text = ", ".join(f"planet {n}: {rms[n] / rms[ranked[0]]:.2f}" for n in sorted(rms))
+    if ratio >= PLANET_RATIO:
+        return ranked[0], (
+            f"identified from the vibration: planet {ranked[0]}'s windowed average (McFadden) holds "
+            f"{ratio:.2f}× the non-mesh content of the next (relative RMS {text}; carrier angle zero "
+            "taken at planet 1)"
+        )
+    return None, (
+        f"not identified: no planet's windowed vibration average stands out (relative RMS {text}, "
+        f"{PLANET_RATIO}× needed); it does not guess"
     )
 
 

@@ -308,6 +308,7 @@ def simulate(
 
 
 def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) -> SimulationResult:
+    from .geometry import planet_positions
     from .model import (
         I_THC,
         I_VS,
@@ -323,6 +324,7 @@ def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) 
         idx_ledger,
         idx_ring,
     )
+    from .vibration import ring_sensor_signal
 
     n = model.n_planets
     g = model.geometry
@@ -347,6 +349,15 @@ def _assemble(config: Config, model, t: np.ndarray, y: np.ndarray, stats: dict) 
         for j in range(n):
             ch[f"{name}_{j + 1}"] = k[:, block * n + j]
     ch["transmission_error"] = y[:, I_XS]
+    vib = config.vibration
+    ch["vibration"] = ring_sensor_signal(
+        th_c,
+        np.array([ch[f"ring_mesh_force_{j + 1}"] for j in range(n)]),
+        planet_positions(config.gear_set),
+        math.radians(vib.sensor_angle_deg),
+        math.radians(vib.window_span_deg),
+        ch.get("ring_angle"),
+    )
     scal = {name: k[:, len(PER_PLANET) * n + i] for i, name in enumerate(KERNEL_SCALARS)}
     ch["motor_voltage"] = scal["motor_voltage"]
     ch["motor_current"] = y[:, idx_ia(n)]

@@ -1,0 +1,118 @@
+"""A transducer fixed on the ring: window identities, McFadden & Smith's sideband structure, and
+planet identification from vibration where the currents cannot tell the planets apart."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from epicycle import load_preset, simulate
+from epicycle.config import Spall
+from epicycle.diagnose import diagnose
+from epicycle.io import Recording
+from epicycle.signal import amplitude_at
+from epicycle.vibration import ring_sensor_signal, transmission_window
+
+
+@pytest.mark.parametrize("n", [3, 4, 5, 6])
+def test_windows_of_equally_spaced_planets_sum_to_a_constant(n):
+    th = np.linspace(0, 2 * np.pi, 1001)
+    full = sum(transmission_window(th + 2 * np.pi * k / n) for k in range(n))
+    overlap = sum(transmission_window(th + 2 * np.pi * k / n, span=4 * np.pi / n) for k in range(n))
+    np.testing.assert_allclose(full, n / 2, rtol=1e-12)  # (1 + cos Δ)/2 summed: N/2
+    np.testing.assert_allclose(overlap, 1.0, rtol=1e-12)  # Hann at 50 % overlap: 1
+    assert transmission_window(np.pi / 2, span=np.pi / 2) == 0.0  # outside the span
+
+
+def test_a_planet_heard_through_its_window_only():
+    th = np.linspace(0, 6 * np.pi, 3000)
+    forces = np.zeros((3, th.size))
+    forces[1] = np.sin(40 * th)  # only planet 2's ring mesh fluctuates
+    psi = 2 * np.pi * np.arange(3) / 3
+    v = ring_sensor_signal(th, forces, psi, sensor_angle=0.3, span=np.pi)
+    w = transmission_window(th + psi[1] - 0.3, span=np.pi)
+    np.testing.assert_allclose(v, w * (forces[1] - forces[1].mean()), atol=1e-12)
+
+
+def _lines(cfg, duration, fs, orders):
+    run = simulate(cfg, duration, fs)
+    m = run.window(duration / 8)
+    fc = float(np.mean(run["carrier_speed"][m])) / (2 * np.pi)
+    a = {k: amplitude_at(run["vibration"][m], run.fs, k * fc) for k in orders}
+    top = max(a.values())
+    return {k: v / top for k, v in a.items()}
+
+
+@pytest.mark.parametrize(("span", "present"), [(360.0, {57}), (90.0, {54, 57, 60})])
+def test_mcfadden_smith_lines_only_at_multiples_of_n_fc(span, present):
+    """NREL 5 MW stage 1: Z_r = 56, N = 3. Lines survive only at multiples of 3·f_c; the mesh line
+    56·f_c vanishes and the strongest line is 57·f_c, the multiple of 3 nearest 56. A full-turn
+    window (1 + cos Δ)/2 adds only ±1 carrier order, so 57 alone remains; a narrow one keeps more
+    multiples of 3."""
+    cfg = load_preset(
+        "nrel-5mw", {"solver.initial_state": "operating_point", "vibration.window_span_deg": span}
+    )
+    rel = _lines(cfg, 45.0, 1000.0, range(52, 62))
+    assert max(rel, key=rel.get) == 57
+    for k, r in rel.items():
+        if k in present:
+            assert r > 0.3, (k, r)
+        else:
+            assert r < 1e-2, (k, r)  # suppressed: leakage only
+
+
+def test_mesh_line_kept_when_n_divides_the_ring_teeth():
+    cfg = load_preset("paper", {"solver.initial_state": "operating_point"})  # Z_r = 87 = 3·29
+    rel = _lines(cfg, 10.0, 4000.0, range(85, 90))
+    assert rel[87] == 1.0 and all(rel[k] < 1e-2 for k in (85, 86, 88, 89))
+
+
+@pytest.fixture(scope="module")
+def same_phase():
+    """Z_p = 33 with N = 3: every planet meets the sun at the same mesh phase, so the currents
+    cannot tell the planets apart (see test_diagnose); a transducer 40° from planet 1 can."""
+    return load_preset(
+        "paper",
+        {
+            "solver.initial_state": "operating_point",
+            "gear_set.planet_teeth": 33,
+            "gear_set.ring_teeth": 84,
+            "gear_set.strict": False,
+            "vibration.sensor_angle_deg": 40.0,
+        },
+    )
+
+
+def _record(run, rng, channels):
+    noisy = {k: run[k] + rng.normal(scale=np.std(run[k]) / 10, size=run[k].size) for k in channels}  # 20 dB
+    return Recording("test", run.fs, noisy, run["carrier_angle"])
+
+
+@pytest.mark.parametrize(("planet", "flank"), [(2, "sun"), (3, "ring")])
+def test_planet_identified_from_vibration_where_currents_cannot(same_phase, planet, flank):
+    spall = Spall(gear="planet", planet=planet, tooth=7, flank=flank, depth=25e-6)
+    run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 30.0, 4000.0)
+    rng = np.random.default_rng(planet)
+    currents = diagnose(_record(run, rng, ("motor_current", "generator_current")), same_phase)
+    assert currents.location == "planet" and currents.planet is None
+    assert "cannot tell the planets apart" in currents.planet_reason
+    both = diagnose(_record(run, rng, ("motor_current", "generator_current", "vibration")), same_phase)
+    assert both.location == "planet" and both.planet == planet
+    assert both.planet_reason.startswith("identified from the vibration")
+    assert both.severity == pytest.approx(25e-6, rel=0.25)
+
+
+def test_healthy_record_with_vibration_is_not_flagged(same_phase):
+    run = simulate(same_phase, 30.0, 4000.0)
+    res = diagnose(_record(run, np.random.default_rng(5), ("generator_current", "vibration")), same_phase)
+    assert not res.detected and res.planet is None
+
+
+def test_vibration_config_is_validated():
+    from epicycle.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="window_span_deg"):
+        load_preset("paper", {"vibration.window_span_deg": 400.0})
+    assert math.isclose(load_preset("paper").vibration.window_span_deg, 360.0)
