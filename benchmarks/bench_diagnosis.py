@@ -2,13 +2,16 @@
 
     python benchmarks/bench_diagnosis.py            # 24 defect + 72 healthy cases, 60 s at 10 kHz
     python benchmarks/bench_diagnosis.py --cases 6  # quicker
+    python benchmarks/bench_diagnosis.py --vibration --locations planet --cases 24 --healthy 24 --duration 30
 
 Held-out cases use seeds 10 000 and up, which no test or tuning uses: random location (sun,
 planet, ring), tooth and planet, spall depth log-uniform in a range above the detection limit that
 `epicycle study detectability` measures for this preset, input speed uniform within ±10 % of
 nominal, white noise at 20 dB SNR (relative to each current's ripple RMS). Reported: gear-type
 localisation rate, share of severities within ±25 %, false alarms on healthy cases, and the median
-wall time of one diagnosis (severity fit included) against the time to simulate the record.
+wall time of one diagnosis (severity fit included) against the time to simulate the record. With
+--vibration the records also carry the ring transducer's vibration (20 dB) and the carrier angle,
+and the located planet cases report whether the planet was named right, wrong, or not at all.
 """
 
 from __future__ import annotations
@@ -33,12 +36,12 @@ from epicycle.io import Recording  # noqa: E402
 RANGES = {"sun": (2e-6, 6e-6), "planet": (16e-6, 40e-6), "ring": (16e-6, 40e-6)}
 
 
-def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: float):
+def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: float, locations, vibration):
     speed = base.controller.set_point * rng.uniform(0.9, 1.1)
     cfg = base.with_overrides({"controller.set_point": speed})
     truth = None
     if defect:
-        loc = str(rng.choice(list(RANGES)))
+        loc = str(rng.choice(locations))
         depth = float(np.exp(rng.uniform(*np.log(RANGES[loc]))))
         z = {"sun": 18, "planet": 34, "ring": 87}[loc]
         tooth = int(rng.integers(1, z + 1))
@@ -48,15 +51,14 @@ def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: floa
             else Spall(gear=loc, tooth=tooth, depth=depth)
         )
         cfg = cfg.model_copy(update={"defects": (spall,)})
-        truth = (loc, depth)
+        truth = (loc, depth, spall.planet)
     t0 = time.perf_counter()
     res = simulate(cfg, duration, fs)
     sim_time = time.perf_counter() - t0
-    ch = {
-        k: res[k] + rng.normal(scale=np.std(res[k]) / 10, size=res[k].size)
-        for k in ("motor_current", "generator_current")
-    }
-    return Recording("held-out", res.fs, ch), truth, sim_time
+    names = ("motor_current", "generator_current") + (("vibration",) if vibration else ())
+    ch = {k: res[k] + rng.normal(scale=np.std(res[k]) / 10, size=res[k].size) for k in names}
+    angle = res["carrier_angle"] if vibration else None
+    return Recording("held-out", res.fs, ch, angle), truth, sim_time
 
 
 def main() -> None:
@@ -65,15 +67,23 @@ def main() -> None:
     ap.add_argument("--healthy", type=int, default=72, help="healthy cases (false alarms are rare)")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--fs", type=float, default=10_000.0)
+    ap.add_argument("--locations", default="sun,planet,ring", help="defect locations to draw from")
+    ap.add_argument(
+        "--vibration",
+        action="store_true",
+        help="add the ring transducer's vibration channel and the carrier angle (planet identification)",
+    )
     args = ap.parse_args()
+    locations = args.locations.split(",")
     base = load_preset("paper", {"solver.initial_state": "operating_point"})
     rng = np.random.default_rng(10_000)
     located = sized = alarms = 0
+    named = {"right": 0, "wrong": 0, "abstained": 0}
     times, sims, errors = [], [], []
     kinds = [True] * args.cases + [False] * args.healthy
     rng.shuffle(kinds)
     for i, defect in enumerate(kinds):
-        rec, truth, sim_time = case(rng, base, defect, args.duration, args.fs)
+        rec, truth, sim_time = case(rng, base, defect, args.duration, args.fs, locations, args.vibration)
         t0 = time.perf_counter()
         res = diagnose(rec, base)
         times.append(time.perf_counter() - t0)
@@ -81,6 +91,9 @@ def main() -> None:
         if defect:
             ok = res.detected and res.location == truth[0]
             located += ok
+            if ok and truth[0] == "planet":
+                right = res.planet == truth[2]
+                named["abstained" if res.planet is None else "right" if right else "wrong"] += 1
             if ok and res.severity is not None:
                 err = res.severity / truth[1] - 1
                 errors.append(err)
@@ -88,7 +101,8 @@ def main() -> None:
             print(
                 f"case {i:3d}: {truth[0]:6s} {truth[1] * 1e6:6.2f} µm -> "
                 f"{res.location or 'none':6s} {res.severity * 1e6 if res.severity else float('nan'):6.2f} µm"
-                f"  ({times[-1]:.1f} s)",
+                + (f", planet {truth[2]} -> {res.planet or 'none'}" if truth[0] == "planet" else "")
+                + f"  ({times[-1]:.1f} s)",
                 flush=True,
             )
         else:
@@ -100,7 +114,8 @@ def main() -> None:
             )
     n, nh = args.cases, args.healthy
     print()
-    print(f"records: {args.duration:g} s at {args.fs:g} Hz, 20 dB SNR, speed ±10 %")
+    extra = ", with vibration and carrier angle" if args.vibration else ""
+    print(f"records: {args.duration:g} s at {args.fs:g} Hz, 20 dB SNR, speed ±10 %{extra}")
     print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
     print(
         f"severity within ±25 %:  {sized}/{n} = {100 * sized / n:.1f} %   (target ≥ 90 %); "
@@ -108,6 +123,11 @@ def main() -> None:
         if errors
         else ""
     )
+    if sum(named.values()):
+        print(
+            f"planet named (located planet cases): right {named['right']}, wrong {named['wrong']}, "
+            f"abstained {named['abstained']}"
+        )
     print(
         f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
         "designed false-alarm rate 1 %)"

@@ -116,3 +116,40 @@ def test_vibration_config_is_validated():
     with pytest.raises(ConfigError, match="window_span_deg"):
         load_preset("paper", {"vibration.window_span_deg": 400.0})
     assert math.isclose(load_preset("paper").vibration.window_span_deg, 360.0)
+
+
+def test_cli_names_the_planet_from_a_saved_record(tmp_path, capsys, same_phase):
+    import json
+
+    from epicycle.cli import main
+
+    spall = Spall(gear="planet", planet=3, tooth=2, depth=25e-6)
+    run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 30.0, 4000.0)
+    rec = _record(run, np.random.default_rng(8), ("motor_current", "generator_current", "vibration"))
+    run.channels.update(rec.channels)
+    path = tmp_path / "run.parquet"
+    run.save(path)
+    sets = [
+        "solver.initial_state=operating_point",
+        "gear_set.planet_teeth=33",
+        "gear_set.ring_teeth=84",
+        "gear_set.strict=false",
+        "vibration.sensor_angle_deg=40",
+    ]
+    args = ["diagnose", str(path), "--preset", "paper", "--json", "--angle-column", "carrier_angle"]
+    code = main([*args, *(x for s in sets for x in ("--set", s))])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["location"] == "planet" and data["planet"] == 3
+
+
+def test_vibration_alone_is_refused_with_one_line(tmp_path, capsys):
+    import pandas as pd
+
+    from epicycle.cli import main
+
+    t = np.arange(4000) / 1000.0
+    path = tmp_path / "vib.csv"
+    pd.DataFrame({"time": t, "vibration": np.sin(2 * np.pi * 50 * t)}).to_csv(path, index=False)
+    code = main(["diagnose", str(path), "--preset", "paper", "--channels", "vibration"])
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
+    assert code == 2 and len(errors) == 1 and "no current channel" in errors[0]

@@ -379,7 +379,10 @@ def diagnose_cmd(
     preset: PresetOpt = None,
     set_: SetOpt = None,
     baseline: Annotated[Path | None, typer.Option(help="healthy record of the same machine")] = None,
-    channels: Annotated[str, typer.Option(help="comma-separated current channels")] = "",
+    channels: Annotated[
+        str,
+        typer.Option(help="comma-separated channels: currents, and 'vibration' to name the planet"),
+    ] = "",
     fs: Annotated[float | None, typer.Option(help="sample rate, Hz, if the file has no time")] = None,
     time_column: Annotated[str, typer.Option(help="time column, s")] = "time",
     angle_column: Annotated[str | None, typer.Option(help="carrier angle channel, rad")] = None,

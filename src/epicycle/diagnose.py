@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -199,28 +200,52 @@ def _excess_power(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.nda
 
 
 def _families(config, f_c: float, fs: float, resolution: float, settings: DiagnosisSettings):
+    """Each location's lines, in Hz, without those another location can also put there.
+
+    In units of the mesh frequency every line is exact: a location's defect frequency is
+    ``c·f_m`` with ``c = N/Z_s`` (sun), ``1/Z_p`` (planet), ``N/Z_r`` (ring), and an impact train
+    puts power on *all* its harmonics and their mesh sidebands, ``l + k·c``, i.e. on the multiples
+    of ``gcd(Z, N)/Z`` (``1/Z_p`` for a planet). A line of one location that is such a multiple
+    for another (Z_p = 33, N = 3: a planet spall's 11th harmonic is the sun's f_m/3) is dropped,
+    as are lines within 2.5 bins of another location's family or of a mesh harmonic.
+    """
     from .kinematics import fault_frequencies
 
     gs = config.gear_set
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, f_c)
     f_m = ff["mesh"]
+    n = gs.n_planets
+    coef = {
+        "sun": Fraction(n, gs.sun_teeth),
+        "planet": Fraction(1, gs.planet_teeth),
+        "ring": Fraction(n, gs.ring_teeth),
+    }
+    comb = {
+        "sun": Fraction(math.gcd(gs.sun_teeth, n), gs.sun_teeth),
+        "planet": Fraction(1, gs.planet_teeth),
+        "ring": Fraction(math.gcd(gs.ring_teeth, n), gs.ring_teeth),
+    }
     raw = {}
     for loc in LOCATIONS:
-        f_d = ff[_BASE[loc]]
-        lines = [k * f_d for k in range(1, settings.harmonics + 1)]
+        c = coef[loc]
+        lines = [k * c for k in range(1, settings.harmonics + 1)]
         lines += [
-            lm * f_m + k * f_d
+            lm + k * c
             for lm in range(1, settings.mesh_harmonics + 1)
             for k in range(-settings.sidebands, settings.sidebands + 1)
             if k
         ]
-        raw[loc] = np.array([x for x in lines if 2 * resolution < x < 0.45 * fs])
+        shared = [x for x in lines if any((x / comb[o]).denominator == 1 for o in LOCATIONS if o != loc)]
+        raw[loc] = (
+            np.array([float(x) * f_m for x in lines if x not in shared]),
+            np.array([float(x) * f_m for x in lines]),
+        )
     mesh = np.array([lm * f_m for lm in range(1, settings.mesh_harmonics + 4)])
     tol = 2.5 * resolution
     out = {}
-    for loc, lines in raw.items():
-        others = np.concatenate([v for k, v in raw.items() if k != loc] + [mesh])
-        keep = [x for x in lines if np.min(np.abs(others - x)) > tol]
+    for loc, (lines, _) in raw.items():
+        others = np.concatenate([every for k, (_, every) in raw.items() if k != loc] + [mesh])
+        keep = [x for x in lines if 2 * resolution < x < 0.45 * fs and np.min(np.abs(others - x)) > tol]
         out[loc] = np.array(keep)
     return out, ff
 

@@ -207,7 +207,8 @@ def read_recording(
     ----------
     path : str or Path
     channels : list of str, optional
-        Channels to keep (default: ``motor_current`` and ``generator_current`` where present).
+        Channels to keep (default: ``motor_current``, ``generator_current`` and ``vibration``
+        where present).
         TDMS channels are named ``group/channel`` or just ``channel``.
     time_column : str or None
         Column of sample times, s (uniform sampling required). Ignored when ``fs`` is given.
@@ -229,7 +230,7 @@ def read_recording(
     if not path.exists():
         raise DataError(f"{path}: file not found")
     cols = _columns_from_file(path)
-    wanted = channels or [c for c in ("motor_current", "generator_current") if c in cols]
+    wanted = channels or [c for c in ("motor_current", "generator_current", "vibration") if c in cols]
     if not wanted:
         raise DataError(
             f"{path}: no channel selected and no motor_current/generator_current column "
