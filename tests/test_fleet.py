@@ -297,6 +297,7 @@ def test_fleet_diagnose(tmp_path, cluster):
     assert summary.done == 2 and summary.failed == 1
     assert not t.loc[str(tmp_path / "healthy.parquet"), "detected"]
     assert t.loc[str(tmp_path / "ring.parquet"), "location"] == "ring"
+    assert pd.isna(t.loc[str(tmp_path / "ring.parquet"), "planet"])  # a ring defect names no planet
     assert "file not found" in t.loc[str(tmp_path / "missing.parquet"), "reason"]
     again = fleet_diagnose(manifest, out, scheduler=cluster.scheduler_address)
     assert again.skipped == 3 and again.done == 0

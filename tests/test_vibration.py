@@ -153,3 +153,14 @@ def test_vibration_alone_is_refused_with_one_line(tmp_path, capsys):
     code = main(["diagnose", str(path), "--preset", "paper", "--channels", "vibration"])
     errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
     assert code == 2 and len(errors) == 1 and "no current channel" in errors[0]
+
+
+def test_vibration_indicators_reported(same_phase):
+    spall = Spall(gear="planet", planet=1, tooth=4, depth=25e-6)
+    run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 20.0, 4000.0)
+    res = diagnose(_record(run, np.random.default_rng(6), ("generator_current", "vibration")), same_phase)
+    ind = res.indicators["vibration"]
+    assert {"RMS", "kurtosis", "TSA FM4", "TSA NA4"} <= set(ind)
+    windowed = [ind[f"planet {n} windowed RMS"] for n in (1, 2, 3)]
+    assert windowed[0] > 1.3 * max(windowed[1:])  # the damaged planet's average stands out
+    assert res.planet == 1

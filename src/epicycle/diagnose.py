@@ -1,4 +1,5 @@
-"""Diagnosis from machine currents: detect a gear defect, locate it, estimate its size.
+"""Diagnosis from machine currents: detect a gear defect, locate it, estimate its size, and
+name the planet (from the currents' mesh phase or a ring transducer's vibration).
 
 Method (every step is a stated convention):
 
@@ -7,8 +8,9 @@ Method (every step is a stated convention):
    nominal: the lowest mesh harmonic that reaches the rotational response (``l·Z_s ≡ 0 mod N``).
 2. **Families.** For each location (sun, planet, ring) the lines ``k·f_d`` (k = 1…4) and the
    sidebands ``l·f_m + k·f_d`` (l = 1, 2; k = ±1…±3), where f_d is the location's defect frequency
-   (physics-notes §6). Lines within two frequency bins of a mesh harmonic, of a line of another
-   location, or of a line the healthy baseline already carries are dropped: they cannot tell the
+   (physics-notes §6). Lines within 2.5 frequency bins of a mesh harmonic, of a line of another
+   location, or of a line the healthy baseline already carries are dropped, and so are lines that
+   another location's full impact comb reaches exactly (see ``_families``): they cannot tell the
    locations apart.
 3. **Statistic.** Each line's power (leakage-corrected, :func:`epicycle.signal.amplitude_at`
    convention) is divided by the local noise floor (median of the power spectral density over
@@ -18,8 +20,11 @@ Method (every step is a stated convention):
    per location (Bonferroni over the three locations), so the stated false-alarm rate α holds for
    the decision "some location exceeds" (checked on fresh healthy records by a test).
 5. **Location.** The location with the largest ``T_L/threshold_L``, among those above threshold.
-   Which planet: reported only when identifiable; in current signals of this torsional model the
-   planets act through the same shafts, so the report says why it cannot tell.
+   Which planet: reported only when identifiable. The currents see the planets through the same
+   shafts and tell them apart only by the mesh phase of their impacts (needs a carrier angle, and
+   N not dividing Z_p); a ``vibration`` channel from a transducer on the ring, with a carrier
+   angle, tells them apart by position (McFadden's windowed averages, :mod:`epicycle.vibration`).
+   Otherwise the report says why it cannot tell.
 6. **Severity.** A model-based inverse (in the spirit of Park et al. 2016): the configured model at
    the estimated speed is simulated with an equivalent spall on the located gear; the spall depth
    is scaled until the simulated family's excess line power matches the measured one
@@ -527,6 +532,8 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
     if baseline is None:
         baseline = _simulated_recording(at_speed, sim_duration, sim_fs, chans)
     a = analyse(recording, config, settings, carrier_hz, baseline)
+    if "vibration" in full.channels:
+        a["indicators"]["vibration"] = _vibration_indicators(full, at_speed)
     ratios = {loc: a["statistics"][loc] / a["thresholds"][loc] for loc in LOCATIONS}
     detected = any(r > 1 for r in ratios.values())
     location = max(ratios, key=ratios.get) if detected else None
@@ -641,6 +648,27 @@ def _planet_averages(recording, config) -> dict[int, float]:
         spec = np.fft.rfft(avg - avg.mean())
         spec[:: gs.planet_teeth] = 0.0
         out[n] = float(np.sqrt(np.mean(np.fft.irfft(spec, n=per) ** 2)))
+    return out
+
+
+def _vibration_indicators(recording, config) -> dict[str, float]:
+    """The classic vibration indicators of the ring transducer's channel: RMS, kurtosis and crest
+    factor; with a carrier angle, the carrier-synchronous TSA's FM0, FM4, M6A, M8A, NA4, ER and
+    each planet's windowed-average RMS (:func:`_planet_averages`)."""
+    from .signal import gear_indicators, ripple, tsa
+
+    x = recording["vibration"]
+    rp = ripple(x)
+    out = {"RMS": rp.ac_rms, "kurtosis": rp.kurtosis, "crest factor": rp.crest_factor}
+    theta = recording.carrier_angle
+    if theta is not None:
+        gs = config.gear_set
+        ta = tsa(x, theta, samples_per_rev=max(256, 8 * gs.ring_teeth))
+        out.update({f"TSA {k}": v for k, v in gear_indicators(ta, gs.ring_teeth).items()})
+        turns = (theta[-1] - theta[0]) * gs.ring_teeth / gs.planet_teeth / (2 * math.pi)
+        if turns >= MIN_PLANET_TURNS:
+            rms = _planet_averages(recording, config)
+            out.update({f"planet {n} windowed RMS": v for n, v in rms.items()})
     return out
 
 

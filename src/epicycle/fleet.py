@@ -376,6 +376,7 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
         row.update(
             detected=res.detected,
             location=res.location or "",
+            planet=res.planet,
             severity=res.severity or math.nan,
             severity_low=res.severity_interval[0] if res.severity_interval else math.nan,
             severity_high=res.severity_interval[1] if res.severity_interval else math.nan,
