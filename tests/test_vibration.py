@@ -12,6 +12,7 @@ from epicycle import load_preset, simulate
 from epicycle.config import Spall
 from epicycle.diagnose import diagnose
 from epicycle.io import Recording
+from epicycle.kinematics import fixed_transducer_line
 from epicycle.signal import amplitude_at
 from epicycle.vibration import ring_sensor_signal, transmission_window
 
@@ -55,7 +56,7 @@ def test_mcfadden_smith_lines_only_at_multiples_of_n_fc(span, present):
         "nrel-5mw", {"solver.initial_state": "operating_point", "vibration.window_span_deg": span}
     )
     rel = _lines(cfg, 45.0, 1000.0, range(52, 62))
-    assert max(rel, key=rel.get) == 57
+    assert max(rel, key=rel.get) == fixed_transducer_line(56, 3) == 57  # the closed form `info` prints
     for k, r in rel.items():
         if k in present:
             assert r > 0.3, (k, r)

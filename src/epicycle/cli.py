@@ -420,10 +420,11 @@ def diagnose_cmd(
         f"from the {res.speed_source})"
     )
     t = Table()
-    for col in ("location", "statistic", "threshold", "ratio"):
+    for col in ("location", "statistic", "threshold", "ratio", "own lines ratio"):
         t.add_column(col, justify="left" if col == "location" else "right")
     for loc, v in res.statistics.items():
-        t.add_row(loc, _fmt(v), _fmt(res.thresholds[loc]), _fmt(v / res.thresholds[loc], 3))
+        own = res.location_ratios.get(loc, float("nan"))
+        t.add_row(loc, _fmt(v), _fmt(res.thresholds[loc]), _fmt(v / res.thresholds[loc], 3), _fmt(own, 3))
     out.print(t)
     if res.detected:
         out.print(f"planet: {res.planet or '—'} ({res.planet_reason})")

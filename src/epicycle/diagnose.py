@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -76,6 +75,7 @@ class DiagnosisResult:
     thresholds: dict[str, float]
     carrier_hz: float
     speed_source: str
+    location_ratios: dict[str, float] = field(default_factory=dict)
     indicators: dict[str, Any] = field(default_factory=dict)
     settings: DiagnosisSettings = field(default_factory=DiagnosisSettings)
     source: str = ""
@@ -120,6 +120,7 @@ class DiagnosisResult:
             "false_alarm_rate": self.settings.false_alarm_rate,
             "statistics": self.statistics,
             "thresholds": self.thresholds,
+            "location_ratios": self.location_ratios,
             "carrier_hz": self.carrier_hz,
             "speed_source": self.speed_source,
             "indicators": self.indicators,
@@ -131,11 +132,20 @@ class DiagnosisResult:
         verdict = f"**defect detected on the {self.location}**" if self.detected else "**no defect detected**"
         lines += [f"{verdict} at a false-alarm rate of {100 * self.settings.false_alarm_rate:g} %.", ""]
         lines += [f"Carrier {self.carrier_hz:.5g} Hz ({self.speed_source}).", ""]
-        lines += ["| location | statistic T | threshold | T/threshold |", "|---|---|---|---|"]
+        lines += [
+            "| location | statistic T | threshold | T/threshold | own lines: T/threshold |",
+            "|---|---|---|---|---|",
+        ]
         for loc in LOCATIONS:
             t, thr = self.statistics[loc], self.thresholds[loc]
-            lines.append(f"| {loc} | {t:.4g} | {thr:.4g} | {t / thr:.3g} |")
-        lines.append("")
+            own = self.location_ratios.get(loc, math.nan)
+            lines.append(f"| {loc} | {t:.4g} | {thr:.4g} | {t / thr:.3g} | {own:.3g} |")
+        lines += [
+            "",
+            "Detection uses each location's whole family; the location is the largest ratio over the "
+            "lines no other location's impacts can reach (own lines).",
+            "",
+        ]
         if self.detected:
             lines.append(f"Planet: {self.planet if self.planet else 'not identified'} — {self.planet_reason}")
             if self.severity is not None:
@@ -205,54 +215,57 @@ def _excess_power(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.nda
 
 
 def _families(config, f_c: float, fs: float, resolution: float, settings: DiagnosisSettings):
-    """Each location's lines, in Hz, without those another location can also put there.
-
-    In units of the mesh frequency every line is exact: a location's defect frequency is
-    ``c·f_m`` with ``c = N/Z_s`` (sun), ``1/Z_p`` (planet), ``N/Z_r`` (ring), and an impact train
-    puts power on *all* its harmonics and their mesh sidebands, ``l + k·c``, i.e. on the multiples
-    of ``gcd(Z, N)/Z`` (``1/Z_p`` for a planet). A line of one location that is such a multiple
-    for another (Z_p = 33, N = 3: a planet spall's 11th harmonic is the sun's f_m/3) is dropped,
-    as are lines within 2.5 bins of another location's family or of a mesh harmonic.
-    """
     from .kinematics import fault_frequencies
 
     gs = config.gear_set
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, f_c)
     f_m = ff["mesh"]
-    n = gs.n_planets
-    coef = {
-        "sun": Fraction(n, gs.sun_teeth),
-        "planet": Fraction(1, gs.planet_teeth),
-        "ring": Fraction(n, gs.ring_teeth),
-    }
-    comb = {
-        "sun": Fraction(math.gcd(gs.sun_teeth, n), gs.sun_teeth),
-        "planet": Fraction(1, gs.planet_teeth),
-        "ring": Fraction(math.gcd(gs.ring_teeth, n), gs.ring_teeth),
-    }
     raw = {}
     for loc in LOCATIONS:
-        c = coef[loc]
-        lines = [k * c for k in range(1, settings.harmonics + 1)]
+        f_d = ff[_BASE[loc]]
+        lines = [k * f_d for k in range(1, settings.harmonics + 1)]
         lines += [
-            lm + k * c
+            lm * f_m + k * f_d
             for lm in range(1, settings.mesh_harmonics + 1)
             for k in range(-settings.sidebands, settings.sidebands + 1)
             if k
         ]
-        shared = [x for x in lines if any((x / comb[o]).denominator == 1 for o in LOCATIONS if o != loc)]
-        raw[loc] = (
-            np.array([float(x) * f_m for x in lines if x not in shared]),
-            np.array([float(x) * f_m for x in lines]),
-        )
+        raw[loc] = np.array([x for x in lines if 2 * resolution < x < 0.45 * fs])
     mesh = np.array([lm * f_m for lm in range(1, settings.mesh_harmonics + 4)])
     tol = 2.5 * resolution
     out = {}
-    for loc, (lines, _) in raw.items():
-        others = np.concatenate([every for k, (_, every) in raw.items() if k != loc] + [mesh])
-        keep = [x for x in lines if 2 * resolution < x < 0.45 * fs and np.min(np.abs(others - x)) > tol]
+    for loc, lines in raw.items():
+        others = np.concatenate([v for k, v in raw.items() if k != loc] + [mesh])
+        keep = [x for x in lines if np.min(np.abs(others - x)) > tol]
         out[loc] = np.array(keep)
     return out, ff
+
+
+def _exclusive(config, families: dict[str, np.ndarray], f_m: float, resolution: float) -> dict:
+    """Per location, which of its lines no other location's impact comb can reach (used to locate).
+
+    An impact train puts power on *all* its harmonics and their mesh sidebands, ``l·f_m + k·f_d``:
+    the multiples of ``gcd(Z, N)/Z·f_m`` (sun Z_s, ring Z_r; a planet ``f_m/Z_p``). A line within
+    2.5 bins of such a multiple for another location is shared: with Z_p = 33 and N = 3 a planet
+    spall's 11th harmonic is the sun's ``f_m/3``. Shared lines count for detection, not for
+    deciding where the defect is.
+    """
+    gs = config.gear_set
+    n = gs.n_planets
+    spacing = {
+        "sun": math.gcd(gs.sun_teeth, n) / gs.sun_teeth * f_m,
+        "planet": f_m / gs.planet_teeth,
+        "ring": math.gcd(gs.ring_teeth, n) / gs.ring_teeth * f_m,
+    }
+    tol = 2.5 * resolution
+    out = {}
+    for loc, lines in families.items():
+        shared = np.zeros(lines.size, dtype=bool)
+        for other, d in spacing.items():
+            if other != loc:
+                shared |= np.abs(lines - np.round(lines / d) * d) <= tol
+        out[loc] = ~shared
+    return out
 
 
 def _guard(f: np.ndarray, families: dict[str, np.ndarray], ff: dict, resolution: float) -> np.ndarray:
@@ -301,14 +314,16 @@ def estimate_carrier_hz(recording, config) -> tuple[float, str]:
 
 
 def _null_thresholds(
-    n_samples: int, fs: float, families, guard_fn, n_channels: int, settings: DiagnosisSettings
-) -> dict[str, float]:
+    n_samples: int, fs: float, families, guard_fn, n_channels: int, settings: DiagnosisSettings, masks
+) -> tuple[dict[str, float], dict[str, float]]:
     """(1 − α/3) quantile of each location's statistic on white Gaussian noise of the same length,
-    from a gamma distribution fitted (moments) to ``settings.realizations`` simulated values."""
+    from a gamma distribution fitted (moments) to ``settings.realizations`` simulated values: for
+    the whole family (detection) and for its lines in ``masks`` (location), from the same noise."""
     from scipy.stats import gamma
 
     rng = np.random.default_rng(settings.seed)
     stats = {loc: np.zeros(settings.realizations) for loc in LOCATIONS}
+    own = {loc: np.zeros(settings.realizations) for loc in LOCATIONS}
     f = np.fft.rfftfreq(n_samples, 1 / fs)
     guard = guard_fn(f)
     for r in range(settings.realizations):
@@ -316,17 +331,22 @@ def _null_thresholds(
             fr, p = _psd(rng.normal(size=n_samples), fs)
             for loc in LOCATIONS:
                 if families[loc].size:
-                    stats[loc][r] += float(np.sum(_line_stats(fr, p, families[loc], guard)))
+                    line = _line_stats(fr, p, families[loc], guard)
+                    stats[loc][r] += float(np.sum(line))
+                    own[loc][r] += float(np.sum(line[masks[loc]]))
     q = 1 - settings.false_alarm_rate / len(LOCATIONS)
-    out = {}
-    for loc in LOCATIONS:
-        v = stats[loc]
-        if not families[loc].size or v.var() <= 0:
-            out[loc] = math.inf
-            continue
-        shape, scale = v.mean() ** 2 / v.var(), v.var() / v.mean()
-        out[loc] = float(gamma.ppf(q, shape, scale=scale))
-    return out
+
+    def quantiles(values):
+        out = {}
+        for loc in LOCATIONS:
+            v = values[loc]
+            if v.var() <= 0:
+                out[loc] = math.inf
+                continue
+            out[loc] = float(gamma.ppf(q, v.mean() ** 2 / v.var(), scale=v.var() / v.mean()))
+        return out
+
+    return quantiles(stats), quantiles(own)
 
 
 def analyse(
@@ -388,7 +408,9 @@ def analyse(
     def guard_fn(f):
         return _guard(f, families, ff, resolution)
 
+    masks = _exclusive(config, families, f_m, resolution)
     stats = dict.fromkeys(LOCATIONS, 0.0)
+    own = dict.fromkeys(LOCATIONS, 0.0)
     excess = dict.fromkeys(LOCATIONS, 0.0)
     indicators: dict[str, Any] = {}
     from .signal import ripple, thd, thd_given
@@ -398,7 +420,9 @@ def analyse(
         g = guard
         for loc in LOCATIONS:
             if families[loc].size:
-                stats[loc] += float(np.sum(_line_stats(f, p, families[loc], g)))
+                line = _line_stats(f, p, families[loc], g)
+                stats[loc] += float(np.sum(line))
+                own[loc] += float(np.sum(line[masks[loc]]))
                 excess[loc] += _excess_power(f, p, families[loc], g)
         raw = chans[k]
         rp = ripple(raw)
@@ -421,10 +445,14 @@ def analyse(
             ind.update({f"TSA {name}": val for name, val in gear_indicators(ta, gs.ring_teeth).items()})
         indicators[k] = ind
     if thresholds is None:
-        thresholds = _null_thresholds(n, rate, families, guard_fn, len(dec), settings)
+        thresholds, own_thresholds = _null_thresholds(n, rate, families, guard_fn, len(dec), settings, masks)
+    else:
+        own_thresholds = None
     return {
         "statistics": stats,
         "thresholds": thresholds,
+        "own_statistics": own,
+        "own_thresholds": own_thresholds,
         "excess": excess,
         "indicators": indicators,
         "spectra": spectra,
@@ -536,7 +564,8 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
         a["indicators"]["vibration"] = _vibration_indicators(full, at_speed)
     ratios = {loc: a["statistics"][loc] / a["thresholds"][loc] for loc in LOCATIONS}
     detected = any(r > 1 for r in ratios.values())
-    location = max(ratios, key=ratios.get) if detected else None
+    own = {loc: a["own_statistics"][loc] / a["own_thresholds"][loc] for loc in LOCATIONS}
+    location = max(own, key=own.get) if detected else None
     planet_reason = (
         _planet_reason(config, full)
         if location in ("planet", None)
@@ -570,6 +599,7 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
         settings=settings,
         source=recording.source,
         families={k: v.tolist() for k, v in a["families"].items()},
+        location_ratios=own,
         spectrum=a["spectra"],
     )
 
@@ -616,6 +646,13 @@ def _planet_reason(config, recording) -> str:
         f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
         "of a mesh period); the signature did not single one out, so it does not name a planet"
     )
+
+
+def _planet_turns(recording, config) -> float:
+    """Turns of the planets relative to the carrier that the record's carrier angle covers."""
+    gs = config.gear_set
+    span = recording.carrier_angle[-1] - recording.carrier_angle[0]
+    return span * gs.ring_teeth / gs.planet_teeth / (2 * math.pi)
 
 
 def _planet_averages(recording, config) -> dict[int, float]:
@@ -665,8 +702,7 @@ def _vibration_indicators(recording, config) -> dict[str, float]:
         gs = config.gear_set
         ta = tsa(x, theta, samples_per_rev=max(256, 8 * gs.ring_teeth))
         out.update({f"TSA {k}": v for k, v in gear_indicators(ta, gs.ring_teeth).items()})
-        turns = (theta[-1] - theta[0]) * gs.ring_teeth / gs.planet_teeth / (2 * math.pi)
-        if turns >= MIN_PLANET_TURNS:
+        if _planet_turns(recording, config) >= MIN_PLANET_TURNS:
             rms = _planet_averages(recording, config)
             out.update({f"planet {n} windowed RMS": v for n, v in rms.items()})
     return out
@@ -675,9 +711,7 @@ def _vibration_indicators(recording, config) -> dict[str, float]:
 def _identify_planet_from_vibration(recording, config) -> tuple[int | None, str]:
     """Which planet, from a ring-mounted transducer: the planet whose windowed average carries
     clearly the most non-mesh content (ratio to the next at least ``PLANET_RATIO``)."""
-    gs = config.gear_set
-    span = recording.carrier_angle[-1] - recording.carrier_angle[0]
-    turns = span * gs.ring_teeth / gs.planet_teeth / (2 * math.pi)
+    turns = _planet_turns(recording, config)
     if turns < MIN_PLANET_TURNS:
         return None, (
             f"not identified: the record covers {turns:.1f} planet turns relative to the "

@@ -49,7 +49,8 @@ def transmission_window(delta: ArrayLike, span: float = 2 * math.pi) -> np.ndarr
     Returns
     -------
     ndarray
-        ``cos²(π·Δ/span)`` inside the span, 0 outside; 1 at the transducer.
+        ``cos²(π·Δ/span) = (1 + cos(2π·Δ/span))/2`` inside the span, 0 outside; 1 at the
+        transducer.
 
     Examples
     --------
@@ -63,9 +64,11 @@ def transmission_window(delta: ArrayLike, span: float = 2 * math.pi) -> np.ndarr
     """
     if not 0 < span <= 2 * math.pi:
         raise ValueError(f"span must be in (0, 2π] rad (got {span})")
-    d = np.angle(np.exp(1j * np.asarray(delta, dtype=float)))
-    w = 0.5 * (1.0 + np.cos(2 * np.pi * d / span))  # = cos²(π·Δ/span)
-    return np.where(np.abs(d) < span / 2, w, 0.0) if span < 2 * math.pi else w
+    d = np.asarray(delta, dtype=float)
+    if span == 2 * math.pi:
+        return 0.5 * (1.0 + np.cos(d))  # periodic: no wrapping needed
+    d = np.mod(d + math.pi, 2 * math.pi) - math.pi
+    return np.where(np.abs(d) < span / 2, 0.5 * (1.0 + np.cos(2 * math.pi * d / span)), 0.0)
 
 
 def ring_sensor_signal(
