@@ -233,3 +233,21 @@ def test_reads_mat_and_tdms(tmp_path):
     rec = read_recording(tmp_path / "p.csv", channels=["i"], tacho_column="tacho")
     slope = np.polyfit(t3, rec.carrier_angle, 1)[0]
     assert slope == pytest.approx(2 * np.pi * 2.5, rel=1e-3)
+
+
+def test_own_lines_exclude_what_another_locations_impact_comb_reaches(paper):
+    """Z_s/Z_p/Z_r = 18/33/84, N = 3: the sun's lines are multiples of f_m/6; a planet's impact comb
+    covers every multiple of f_m/33 and the ring's every multiple of f_m/28, so a sun line j·f_m/6
+    is shared exactly when 2 | j (f_m/3 = 11·f_m/33) or 3 | j (f_m/2 = 14·f_m/28). The planet's and
+    the ring's own lines are all their own here."""
+    from epicycle.diagnose import _exclusive, _families
+
+    cfg = paper.with_overrides({"gear_set.planet_teeth": 33, "gear_set.ring_teeth": 84, "gear_set.strict": False})
+    f_c, fs, resolution = 0.56, 400.0, 1 / 60
+    families, ff = _families(cfg, f_c, fs, resolution, DiagnosisSettings())
+    own = _exclusive(cfg, families, ff["mesh"], resolution)
+    j = np.rint(families["sun"] / (ff["mesh"] / 6)).astype(int)
+    np.testing.assert_allclose(families["sun"], j * ff["mesh"] / 6, rtol=1e-12)
+    np.testing.assert_array_equal(own["sun"], (j % 2 != 0) & (j % 3 != 0))
+    assert own["sun"].any() and not own["sun"].all()
+    assert own["planet"].all() and own["ring"].all()
