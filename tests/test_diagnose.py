@@ -242,7 +242,9 @@ def test_own_lines_exclude_what_another_locations_impact_comb_reaches(paper):
     the ring's own lines are all their own here."""
     from epicycle.diagnose import _exclusive, _families
 
-    cfg = paper.with_overrides({"gear_set.planet_teeth": 33, "gear_set.ring_teeth": 84, "gear_set.strict": False})
+    cfg = paper.with_overrides(
+        {"gear_set.planet_teeth": 33, "gear_set.ring_teeth": 84, "gear_set.strict": False}
+    )
     f_c, fs, resolution = 0.56, 400.0, 1 / 60
     families, ff = _families(cfg, f_c, fs, resolution, DiagnosisSettings())
     own = _exclusive(cfg, families, ff["mesh"], resolution)
