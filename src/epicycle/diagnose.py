@@ -9,8 +9,7 @@ Method (every step is a stated convention):
 2. **Families.** For each location (sun, planet, ring) the lines ``k·f_d`` (k = 1…4) and the
    sidebands ``l·f_m + k·f_d`` (l = 1, 2; k = ±1…±3), where f_d is the location's defect frequency
    (physics-notes §6). Lines within 2.5 frequency bins of a mesh harmonic, of a line of another
-   location, or of a line the healthy baseline already carries are dropped, and so are lines that
-   another location's full impact comb reaches exactly (see ``_families``): they cannot tell the
+   location, or of a line the healthy baseline already carries are dropped: they cannot tell the
    locations apart.
 3. **Statistic.** Each line's power (leakage-corrected, :func:`epicycle.signal.amplitude_at`
    convention) is divided by the local noise floor (median of the power spectral density over
@@ -19,7 +18,9 @@ Method (every step is a stated convention):
    noise of the record's length, ``realizations`` times; the threshold is the (1 − α/3) quantile
    per location (Bonferroni over the three locations), so the stated false-alarm rate α holds for
    the decision "some location exceeds" (checked on fresh healthy records by a test).
-5. **Location.** The location with the largest ``T_L/threshold_L``, among those above threshold.
+5. **Location.** Detection uses each location's whole family; the location is the largest ratio
+   of statistic to threshold over the location's *own* lines, those no other location's impact
+   comb reaches (:func:`_exclusive`), with thresholds from the same Monte Carlo.
    Which planet: reported only when identifiable. The currents see the planets through the same
    shafts and tell them apart only by the mesh phase of their impacts (needs a carrier angle, and
    N not dividing Z_p); a ``vibration`` channel from a transducer on the ring, with a carrier
