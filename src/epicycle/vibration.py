@@ -1,7 +1,8 @@
 """Vibration at a transducer fixed on the ring: the ring-mesh forces seen through a moving path.
 
 A torsional model has no housing, but it has what a ring-mounted accelerometer hears: a fixed ring
-is held by exactly the ring–planet mesh forces (with a torsional ring, by those and its support).
+is held by exactly the ring–planet mesh forces. (A torsional ring also feels its support's torque,
+which acts on the whole circumference and is left out: the channel uses the mesh forces.)
 Each planet's ring-mesh force reaches the transducer along a path whose length changes as the
 carrier turns the planet past it. Following McFadden & Smith (1985), that path is a window
 ``w(Δ)`` of the planet's angular distance ``Δ_n = θ_c + ψ_n − θ_r − θ_t`` to the transducer at
