@@ -165,3 +165,17 @@ def test_vibration_indicators_reported(same_phase):
     windowed = [ind[f"planet {n} windowed RMS"] for n in (1, 2, 3)]
     assert windowed[0] > 1.3 * max(windowed[1:])  # the damaged planet's average stands out
     assert res.planet == 1
+
+
+def test_tacho_offset_to_planet_1(same_phase):
+    """A tacho whose zero is 120° past planet 1: uncorrected, every planet is taken for the one
+    before it; with the offset stated the damaged planet is named."""
+    from epicycle.diagnose import DiagnosisSettings
+
+    spall = Spall(gear="planet", planet=2, tooth=9, depth=25e-6)
+    run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 30.0, 4000.0)
+    rec = _record(run, np.random.default_rng(11), ("motor_current", "generator_current", "vibration"))
+    shifted = Recording(rec.source, rec.fs, rec.channels, rec.carrier_angle + math.radians(120.0))
+    assert diagnose(shifted, same_phase).planet == 1
+    stated = diagnose(shifted, same_phase, settings=DiagnosisSettings(planet1_angle_deg=120.0))
+    assert stated.planet == 2

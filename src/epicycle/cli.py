@@ -388,6 +388,9 @@ def diagnose_cmd(
     angle_column: Annotated[str | None, typer.Option(help="carrier angle channel, rad")] = None,
     tacho_column: Annotated[str | None, typer.Option(help="tacho pulse channel (1/carrier rev)")] = None,
     far: Annotated[float, typer.Option(help="false-alarm rate of the detection")] = 0.01,
+    planet1_angle: Annotated[
+        float, typer.Option(help="recorded carrier angle (deg) at which planet 1 is at the reference")
+    ] = 0.0,
     out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report")] = None,
     png: Annotated[Path | None, typer.Option(help="spectra with the fault families, PNG")] = None,
     as_json: JsonOpt = False,
@@ -406,7 +409,8 @@ def diagnose_cmd(
     )
     rec = read_recording(signal_file, **kw)
     base = read_recording(baseline, **kw) if baseline is not None else None
-    res = diagnose(rec, cfg, baseline=base, settings=DiagnosisSettings(false_alarm_rate=far))
+    settings = DiagnosisSettings(false_alarm_rate=far, planet1_angle_deg=planet1_angle)
+    res = diagnose(rec, cfg, baseline=base, settings=settings)
     if out_path is not None:
         atomic_write(out_path, lambda tmp: tmp.write_text(res.to_markdown(), "utf-8"))
     if png is not None:

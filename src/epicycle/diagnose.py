@@ -59,6 +59,9 @@ class DiagnosisSettings:
     realizations: int = 200
     seed: int = 0
     severity_duration: float | None = None  # s of model time per severity run; default from f_d
+    # recorded carrier angle (deg) at which planet 1 stands at the reference (ψ = 0) from which the
+    # planet positions and the transducer are measured: the tacho's zero offset
+    planet1_angle_deg: float = 0.0
 
 
 @dataclass
@@ -540,6 +543,9 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
 def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
     from .io import Recording
 
+    if recording.carrier_angle is not None and settings.planet1_angle_deg:
+        angle = recording.carrier_angle - math.radians(settings.planet1_angle_deg)
+        recording = Recording(recording.source, recording.fs, recording.channels, angle)
     full = recording
     currents = {k: v for k, v in recording.channels.items() if k != "vibration"}
     if not currents:
@@ -640,8 +646,8 @@ def _planet_reason(config, recording) -> str:
     if recording.carrier_angle is None:
         return (
             f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
-            "of a mesh period); resolving it needs a carrier angle (tacho) whose zero is planet 1's "
-            "position, which this record lacks, so it does not name a planet"
+            "of a mesh period); resolving it needs a carrier angle (tacho, with its offset to planet 1: "
+            "planet1_angle_deg), which this record lacks, so it does not name a planet"
         )
     return (
         f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
@@ -659,7 +665,8 @@ def _planet_turns(recording, config) -> float:
 def _planet_averages(recording, config) -> dict[int, float]:
     """McFadden's windowed averages of the ``vibration`` channel, one per planet: each sample is
     weighted by a Hann window of span 2π/N around the moment planet n passes the transducer
-    (``vibration.sensor_angle_deg``, carrier angle zero at planet 1), and averaged synchronously
+    (``vibration.sensor_angle_deg``; the carrier angle is zero when planet 1 is at the reference),
+    and averaged synchronously
     with the planets' rotation relative to the carrier (``Z_r·θ_c/Z_p``: Z_p mesh periods per turn).
     Returns the RMS of each planet's average once the mesh harmonics (orders that are multiples of
     Z_p) and DC are removed: what is left is what that planet's own teeth add.
@@ -725,8 +732,7 @@ def _identify_planet_from_vibration(recording, config) -> tuple[int | None, str]
     if ratio >= PLANET_RATIO:
         return ranked[0], (
             f"identified from the vibration: planet {ranked[0]}'s windowed average (McFadden) holds "
-            f"{ratio:.2f}× the non-mesh content of the next (relative RMS {text}; carrier angle zero "
-            "taken at planet 1)"
+            f"{ratio:.2f}× the non-mesh content of the next (relative RMS {text})"
         )
     return None, (
         f"not identified: no planet's windowed vibration average stands out (relative RMS {text}, "
@@ -788,7 +794,7 @@ def _identify_planet(recording, at_speed, depth, duration, fs, chans) -> tuple[i
     if top > 0.5 and top - second > 0.15:
         return ranked[0], (
             f"identified from the mesh phase of the impacts (correlation with the model's "
-            f"signature per planet: {text}; carrier angle zero taken at planet 1)"
+            f"signature per planet: {text})"
         )
     return None, (
         f"not identified: the mesh phase of the impacts does not single out one planet "

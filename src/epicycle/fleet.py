@@ -372,7 +372,10 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
         kw = task["read"]
         rec = read_recording(task["file"], **kw)
         base = read_recording(task["baseline"], **kw) if task.get("baseline") else None
-        res = diagnose(rec, cfg, baseline=base, settings=DiagnosisSettings(false_alarm_rate=task["far"]))
+        settings = DiagnosisSettings(
+            false_alarm_rate=task["far"], planet1_angle_deg=task["planet1_angle_deg"]
+        )
+        res = diagnose(rec, cfg, baseline=base, settings=settings)
         row.update(
             detected=res.detected,
             location=res.location or "",
@@ -775,6 +778,7 @@ def fleet_diagnose(
         preset = "paper"           # or config = "gearbox.toml"
         set = {"solver.initial_state" = "operating_point"}
         false_alarm_rate = 0.01
+        planet1_angle_deg = 0.0    # recorded carrier angle at which planet 1 is at the reference
         channels = ["motor_current", "generator_current"]
         [[records]]
         file = "turbine-07.parquet"
@@ -799,6 +803,7 @@ def fleet_diagnose(
         "config",
         "set",
         "false_alarm_rate",
+        "planet1_angle_deg",
         "channels",
         "time_column",
         "fs",
@@ -833,6 +838,8 @@ def fleet_diagnose(
                 cfg.model_dump(mode="json"),
                 read,
                 entry.get("baseline"),
+                entry.get("false_alarm_rate", 0.01),
+                entry.get("planet1_angle_deg", 0.0),
             ],
             sort_keys=True,
             default=str,
@@ -845,6 +852,7 @@ def fleet_diagnose(
                 "config": cfg.model_dump(mode="json"),
                 "read": read,
                 "far": float(entry.get("false_alarm_rate", 0.01)),
+                "planet1_angle_deg": float(entry.get("planet1_angle_deg", 0.0)),
                 "out_dir": str(Path(out_dir)),
             }
         )
