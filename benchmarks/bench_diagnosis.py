@@ -3,6 +3,8 @@
     python benchmarks/bench_diagnosis.py            # 24 defect + 72 healthy cases, 60 s at 10 kHz
     python benchmarks/bench_diagnosis.py --cases 6  # quicker
     python benchmarks/bench_diagnosis.py --vibration --locations planet --cases 24 --healthy 24 --duration 30
+    python benchmarks/bench_diagnosis.py --set gear_set.planet_teeth=33 --set gear_set.ring_teeth=84 \
+        --set gear_set.strict=false --cases 24 --healthy 24   # N divides Z_p: shared lines
 
 Held-out cases use seeds 10 000 and up, which no test or tuning uses: random location (sun,
 planet, ring), tooth and planet, spall depth log-uniform in a range above the detection limit that
@@ -43,7 +45,8 @@ def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: floa
     if defect:
         loc = str(rng.choice(locations))
         depth = float(np.exp(rng.uniform(*np.log(RANGES[loc]))))
-        z = {"sun": 18, "planet": 34, "ring": 87}[loc]
+        gs = base.gear_set
+        z = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[loc]
         tooth = int(rng.integers(1, z + 1))
         spall = (
             Spall(gear="planet", planet=int(rng.integers(1, 4)), tooth=tooth, depth=depth)
@@ -73,9 +76,13 @@ def main() -> None:
         action="store_true",
         help="add the ring transducer's vibration channel and the carrier angle (planet identification)",
     )
+    ap.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", help="override the paper preset"
+    )
     args = ap.parse_args()
     locations = args.locations.split(",")
-    base = load_preset("paper", {"solver.initial_state": "operating_point"})
+    overrides = dict(item.split("=", 1) for item in args.set)
+    base = load_preset("paper", {"solver.initial_state": "operating_point", **overrides})
     rng = np.random.default_rng(10_000)
     located = sized = alarms = 0
     named = {"right": 0, "wrong": 0, "abstained": 0}
