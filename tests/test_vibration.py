@@ -137,10 +137,13 @@ def test_cli_names_the_planet_from_a_saved_record(tmp_path, capsys, same_phase):
         "gear_set.strict=false",
         "vibration.sensor_angle_deg=40",
     ]
+    png = tmp_path / "d.png"
     args = ["diagnose", str(path), "--preset", "paper", "--json", "--angle-column", "carrier_angle"]
-    code = main([*args, *(x for s in sets for x in ("--set", s))])
+    code = main([*args, "--png", str(png), *(x for s in sets for x in ("--set", s))])
     data = json.loads(capsys.readouterr().out)
     assert code == 0 and data["location"] == "planet" and data["planet"] == 3
+    assert {f"planet {n} windowed RMS" for n in (1, 2, 3)} <= set(data["indicators"]["vibration"])
+    assert png.read_bytes()[:4] == b"\x89PNG"  # spectra and the planets' windowed averages
 
 
 def test_vibration_alone_is_refused_with_one_line(tmp_path, capsys):

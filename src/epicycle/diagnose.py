@@ -85,23 +85,33 @@ class DiagnosisResult:
     source: str = ""
     families: dict[str, list[float]] = field(default_factory=dict)
     spectrum: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+    planet_averages: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
 
     def plot(self, path=None):
-        """Spectra of the analysed currents with each location's family lines marked (PNG)."""
+        """Spectra of the analysed currents with each location's family lines marked, and with a
+        ring transducer each planet's windowed vibration average over one turn (PNG)."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(len(self.spectrum), 1, figsize=(10, 3.2 * len(self.spectrum)), squeeze=False)
-        for ax, (name, (f, p)) in zip(axes[:, 0], self.spectrum.items(), strict=True):
+        rows = len(self.spectrum) + bool(self.planet_averages)
+        fig, axes = plt.subplots(rows, 1, figsize=(10, 3.2 * rows), squeeze=False)
+        if self.planet_averages:
+            ax = axes[-1, 0]
+            for n, avg in self.planet_averages.items():
+                ax.plot(np.arange(avg.size) / SAMPLES_PER_TOOTH, avg, lw=0.8, label=f"planet {n}")
+            ax.set_xlabel("planet rotation relative to the carrier (teeth)")
+            ax.set_ylabel("windowed average (N)")
+            ax.legend(fontsize=7)
+        for ax, (name, (f, p)) in zip(axes[: len(self.spectrum), 0], self.spectrum.items(), strict=True):
             ax.semilogy(f, np.maximum(p, 1e-300), color="0.3", lw=0.6)
             for i, loc in enumerate(LOCATIONS):
                 for j, x in enumerate(self.families.get(loc, [])):
                     ax.axvline(x, color=f"C{i}", lw=0.6, alpha=0.6, label=loc if j == 0 else None)
             ax.set_ylabel(f"{name} PSD")
             ax.legend(fontsize=7)
-        axes[-1, 0].set_xlabel("frequency (Hz)")
+        axes[len(self.spectrum) - 1, 0].set_xlabel("frequency (Hz)")
         verdict = f"defect on the {self.location}" if self.detected else "no defect detected"
         fig.suptitle(f"{self.source}: {verdict}", fontsize=10)
         fig.tight_layout()
@@ -567,8 +577,11 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
     if baseline is None:
         baseline = _simulated_recording(at_speed, sim_duration, sim_fs, chans)
     a = analyse(recording, config, settings, carrier_hz, baseline)
+    averages = {}
     if "vibration" in full.channels:
-        a["indicators"]["vibration"] = _vibration_indicators(full, at_speed)
+        if full.carrier_angle is not None and _planet_turns(full, at_speed) >= MIN_PLANET_TURNS:
+            averages = _planet_averages(full, at_speed)
+        a["indicators"]["vibration"] = _vibration_indicators(full, at_speed, averages)
     ratios = {loc: a["statistics"][loc] / a["thresholds"][loc] for loc in LOCATIONS}
     detected = any(r > 1 for r in ratios.values())
     own = {loc: a["own_statistics"][loc] / a["own_thresholds"][loc] for loc in LOCATIONS}
@@ -585,7 +598,7 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
         )
         identifiable = location == "planet" and planet_reason.startswith("not identified")
         if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
-            planet, planet_reason = _identify_planet_from_vibration(full, at_speed)
+            planet, planet_reason = _identify_planet_from_vibration(full, at_speed, averages)
         elif identifiable and severity is not None and recording.carrier_angle is not None:
             planet, planet_reason = _identify_planet(
                 recording, at_speed, severity, sim_duration, sim_fs, chans
@@ -607,10 +620,12 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
         source=recording.source,
         families={k: v.tolist() for k, v in a["families"].items()},
         location_ratios=own,
+        planet_averages=averages,
         spectrum=a["spectra"],
     )
 
 
+SAMPLES_PER_TOOTH = 16  # angle resolution of the synchronous averages over a planet's turn
 PLANET_RATIO = 1.3  # windowed-average RMS of the named planet over the next one
 MIN_PLANET_TURNS = 8  # planet turns relative to the carrier for the windowed averages
 
@@ -662,14 +677,15 @@ def _planet_turns(recording, config) -> float:
     return span * gs.ring_teeth / gs.planet_teeth / (2 * math.pi)
 
 
-def _planet_averages(recording, config) -> dict[int, float]:
-    """McFadden's windowed averages of the ``vibration`` channel, one per planet: each sample is
-    weighted by a Hann window of span 2π/N around the moment planet n passes the transducer
-    (``vibration.sensor_angle_deg``; the carrier angle is zero when planet 1 is at the reference),
-    and averaged synchronously
-    with the planets' rotation relative to the carrier (``Z_r·θ_c/Z_p``: Z_p mesh periods per turn).
-    Returns the RMS of each planet's average once the mesh harmonics (orders that are multiples of
-    Z_p) and DC are removed: what is left is what that planet's own teeth add.
+def _planet_averages(recording, config) -> dict[int, np.ndarray]:
+    """McFadden's windowed averages of the ``vibration`` channel, one per planet.
+
+    Each sample is weighted by a Hann window of span 2π/N around the moment planet n passes the
+    transducer (``vibration.sensor_angle_deg``; the carrier angle is zero when planet 1 is at the
+    reference) and averaged synchronously with the planets' rotation relative to the carrier
+    (``Z_r·θ_c/Z_p``: Z_p mesh periods per turn). Returns each planet's average over one turn
+    (``SAMPLES_PER_TOOTH`` per tooth) with the mesh harmonics (orders that are multiples of Z_p)
+    and DC removed: what is left is what that planet's own teeth add.
 
     McFadden 1994, "Window functions for the calculation of the time domain averages of the
     vibration of the individual planet gears and sun gear in an epicyclic gearbox", J. Vib. Acoust.
@@ -681,7 +697,7 @@ def _planet_averages(recording, config) -> dict[int, float]:
     gs = config.gear_set
     theta = recording.carrier_angle
     phi = theta * gs.ring_teeth / gs.planet_teeth
-    per = 16 * gs.planet_teeth
+    per = SAMPLES_PER_TOOTH * gs.planet_teeth
     turns = int((phi[-1] - phi[0]) // (2 * math.pi))
     grid = phi[0] + np.arange(turns * per) * (2 * math.pi / per)
     x = np.interp(grid, phi, recording["vibration"]).reshape(turns, per)
@@ -692,11 +708,15 @@ def _planet_averages(recording, config) -> dict[int, float]:
         avg = (w * x).sum(axis=0) / np.maximum(w.sum(axis=0), 1e-300)
         spec = np.fft.rfft(avg - avg.mean())
         spec[:: gs.planet_teeth] = 0.0
-        out[n] = float(np.sqrt(np.mean(np.fft.irfft(spec, n=per) ** 2)))
+        out[n] = np.fft.irfft(spec, n=per)
     return out
 
 
-def _vibration_indicators(recording, config) -> dict[str, float]:
+def _rms(averages: dict[int, np.ndarray]) -> dict[int, float]:
+    return {n: float(np.sqrt(np.mean(a * a))) for n, a in averages.items()}
+
+
+def _vibration_indicators(recording, config, averages) -> dict[str, float]:
     """The classic vibration indicators of the ring transducer's channel: RMS, kurtosis and crest
     factor; with a carrier angle, the carrier-synchronous TSA's FM0, FM4, M6A, M8A, NA4, ER and
     each planet's windowed-average RMS (:func:`_planet_averages`)."""
@@ -710,22 +730,20 @@ def _vibration_indicators(recording, config) -> dict[str, float]:
         gs = config.gear_set
         ta = tsa(x, theta, samples_per_rev=max(256, 8 * gs.ring_teeth))
         out.update({f"TSA {k}": v for k, v in gear_indicators(ta, gs.ring_teeth).items()})
-        if _planet_turns(recording, config) >= MIN_PLANET_TURNS:
-            rms = _planet_averages(recording, config)
-            out.update({f"planet {n} windowed RMS": v for n, v in rms.items()})
+    if averages:
+        out.update({f"planet {n} windowed RMS": v for n, v in _rms(averages).items()})
     return out
 
 
-def _identify_planet_from_vibration(recording, config) -> tuple[int | None, str]:
+def _identify_planet_from_vibration(recording, config, averages) -> tuple[int | None, str]:
     """Which planet, from a ring-mounted transducer: the planet whose windowed average carries
     clearly the most non-mesh content (ratio to the next at least ``PLANET_RATIO``)."""
-    turns = _planet_turns(recording, config)
-    if turns < MIN_PLANET_TURNS:
+    if not averages:
         return None, (
-            f"not identified: the record covers {turns:.1f} planet turns relative to the "
-            f"carrier; the windowed averages need at least {MIN_PLANET_TURNS}"
+            f"not identified: the record covers {_planet_turns(recording, config):.1f} planet turns "
+            f"relative to the carrier; the windowed averages need at least {MIN_PLANET_TURNS}"
         )
-    rms = _planet_averages(recording, config)
+    rms = _rms(averages)
     ranked = sorted(rms, key=rms.get, reverse=True)
     ratio = rms[ranked[0]] / max(rms[ranked[1]], 1e-300)
     text = ", ".join(f"planet {n}: {rms[n] / rms[ranked[0]]:.2f}" for n in sorted(rms))
@@ -747,7 +765,7 @@ def _folded(rec, config) -> np.ndarray:
     from .signal import tsa
 
     gs = config.gear_set
-    per = 16
+    per = SAMPLES_PER_TOOTH
     angle = rec.carrier_angle * gs.ring_teeth / gs.planet_teeth
     parts = []
     for x in rec.channels.values():
@@ -765,7 +783,7 @@ def _identify_planet(recording, at_speed, depth, duration, fs, chans) -> tuple[i
     """Which planet: match the measured folded signature to the model's with the equivalent spall
     on each planet, over every whole-tooth shift; named only when one planet clearly fits best."""
     gs = at_speed.gear_set
-    per = 16
+    per = SAMPLES_PER_TOOTH
     measured = _folded(recording, at_speed)
     length = per * gs.planet_teeth
     scores = {}
