@@ -202,3 +202,24 @@ def test_forces_are_the_gradient_of_the_mesh_potential():
         udd[1] = dy[I_VS] + (cs + cr) * udd[0]
         udd[2:] = dy[I_XP + model.n_planets : I_XP + 2 * model.n_planets] - cr * udd[0]
         np.testing.assert_allclose(M @ udd, -grad, rtol=1e-5, atol=1e-6 * np.abs(grad).max())
+
+
+@pytest.mark.parametrize("phase", ["angle", "time"])
+@pytest.mark.parametrize("with_error", [False, True])
+def test_compiled_kernel_equals_the_independent_numpy_rhs(phase, with_error):
+    """benchmarks/numpy_baseline.py is written from the equations, not from the kernel; both must
+    give the same derivative (reaction torques of the angle-following excitation included)."""
+    import sys
+    from pathlib import Path
+
+    from epicycle import model as m
+    from epicycle.config import SinusoidalError
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from numpy_baseline import make_rhs
+
+    defects = (SinusoidalError(planet=2, mesh="both", amplitude=3e-6),) if with_error else ()
+    cfg = load_preset("paper", {"model.mesh_phase": phase}).model_copy(update={"defects": defects})
+    y = simulate(cfg, 0.3, 2000.0).final_state  # a state with deflections, speeds and currents
+    params = m.build_model(cfg).params
+    np.testing.assert_allclose(make_rhs(params)(0.3, y), m.rhs(0.3, y, params), rtol=1e-10, atol=1e-12)
