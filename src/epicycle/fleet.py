@@ -17,7 +17,8 @@ temporary name renamed into place, and returns a short status. So:
   half-written file; a killed worker's task is rescheduled by dask; re-running the same command
   skips every case whose file exists (cases are named by the hash of their full configuration);
 * a case whose parameters are invalid or whose solver diverges is recorded with status
-  ``failed`` and the reason; the others go on.
+  ``failed`` and the reason; the others go on. So is a case that kills its worker process (out of
+  memory, a crash) once dask gives it up (``KilledWorker``); its batch neighbours run again alone.
 
 Layout of the output folder: ``spec.toml`` (the spec), ``cases.json`` (every case's id and
 parameters), ``cases/status=ok|failed/<id>.parquet`` (one row per finished case: a hive-partitioned Parquet
