@@ -9,7 +9,7 @@ import pytest
 
 from epicycle import DataError, load_preset, simulate
 from epicycle.cli import main
-from epicycle.config import Spall
+from epicycle.config import Crack, Spall
 from epicycle.diagnose import DiagnosisSettings, analyse, diagnose
 from epicycle.io import Recording, read_recording
 
@@ -253,3 +253,21 @@ def test_own_lines_exclude_what_another_locations_impact_comb_reaches(paper):
     np.testing.assert_array_equal(own["sun"], (j % 2 != 0) & (j % 3 != 0))
     assert own["sun"].any() and not own["sun"].all()
     assert own["planet"].all() and own["ring"].all()
+
+
+@pytest.mark.parametrize(
+    "crack",
+    [
+        Crack(gear="sun", tooth=4, stiffness_loss=0.3),
+        Crack(gear="planet", planet=2, tooth=8, stiffness_loss=0.5),
+    ],
+    ids=lambda c: c.gear,
+)
+def test_a_crack_is_sized_as_an_equivalent_crack_too(paper, crack):
+    run = simulate(paper.model_copy(update={"defects": (crack,)}), 30.0, 4000.0)
+    res = diagnose(_noisy(run, np.random.default_rng(3)), paper)
+    assert res.detected and res.location == crack.gear
+    loss, lo, hi = res.crack_equivalent
+    assert loss == pytest.approx(crack.stiffness_loss, rel=0.25) and lo <= loss <= hi
+    assert res.as_dict()["crack_equivalent"] == [loss, lo, hi]
+    assert "If it is a root crack: stiffness loss" in res.to_markdown()

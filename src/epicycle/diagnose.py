@@ -29,8 +29,10 @@ Method (every step is a stated convention):
 6. **Severity.** A model-based inverse (in the spirit of Park et al. 2016): the configured model at
    the estimated speed is simulated with an equivalent spall on the located gear; the spall depth
    is scaled until the simulated family's excess line power matches the measured one
-   (``P ∝ depth²`` for small defects, refined once), and an interval follows from the noise's
-   spread of the measured excess power.
+   (``P ∝ depth²`` for small defects, then the secant slope in log-log), and an interval follows
+   from the noise's spread of the measured excess power. The same fit with an equivalent root
+   crack gives its stiffness loss (``crack_equivalent``): the family power alone does not tell a
+   spall from a crack.
 """
 
 from __future__ import annotations
@@ -80,6 +82,9 @@ class DiagnosisResult:
     carrier_hz: float
     speed_source: str
     location_ratios: dict[str, float] = field(default_factory=dict)
+    # (stiffness loss, 95 % low, high) of the root crack giving the same excess power; a loss at
+    # MAX_CRACK_LOSS means no crack explains it
+    crack_equivalent: tuple[float, float, float] | None = None
     indicators: dict[str, Any] = field(default_factory=dict)
     settings: DiagnosisSettings = field(default_factory=DiagnosisSettings)
     source: str = ""
@@ -131,6 +136,7 @@ class DiagnosisResult:
             "severity": self.severity,
             "severity_interval": list(self.severity_interval) if self.severity_interval else None,
             "severity_kind": self.severity_kind,
+            "crack_equivalent": list(self.crack_equivalent) if self.crack_equivalent else None,
             "false_alarm_rate": self.settings.false_alarm_rate,
             "statistics": self.statistics,
             "thresholds": self.thresholds,
@@ -168,12 +174,21 @@ class DiagnosisResult:
                     f"Severity ({self.severity_kind}): {self.severity:.3g} (95 % interval "
                     f"{lo:.3g} – {hi:.3g})."
                 )
+            if self.crack_equivalent is not None:
+                lines.append(f"If it is a root crack: {_crack_text(self.crack_equivalent)}.")
         lines += ["", "Indicators:", ""]
         for ch, table in self.indicators.items():
             lines.append(
                 f"- {ch}: " + ", ".join(f"{k} {v:.4g}" for k, v in table.items() if isinstance(v, float))
             )
         return "\n".join(lines) + "\n"
+
+
+def _crack_text(crack: tuple[float, float, float]) -> str:
+    loss, lo, hi = crack
+    if loss >= MAX_CRACK_LOSS:
+        return f"a stiffness loss ≥ {MAX_CRACK_LOSS:g} (no crack of that gear's tooth explains it)"
+    return f"stiffness loss {loss:.3g} of the tooth's mesh (95 % interval {lo:.3g} – {hi:.3g})"
 
 
 # ---------------------------------------------------------------------------- analysis pieces
@@ -501,6 +516,23 @@ def config_at_speed(config, carrier_hz: float):
     return config.with_overrides(sets)
 
 
+FIT_ITERATIONS = 6
+MAX_CRACK_LOSS = 0.95  # an equivalent crack past this loses the tooth: reported as "≥"
+
+
+def equivalent_crack(config, location: str, loss: float, planet: int = 1):
+    """The configuration with an equivalent root crack of stiffness loss ``loss`` on the located
+    gear (a planet's on both flanks)."""
+    from .config import Crack
+
+    d = (
+        Crack(gear="planet", planet=planet, tooth=1, stiffness_loss=loss)
+        if location == "planet"
+        else Crack(gear=location, tooth=1, stiffness_loss=loss)
+    )
+    return config.model_copy(update={"defects": (d,)})
+
+
 def equivalent_spall(config, location: str, depth: float, planet: int = 1):
     """The configuration with an equivalent spall of ``depth`` on the located gear."""
     from .config import Spall
@@ -591,9 +623,9 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
         if location in ("planet", None)
         else f"not applicable: the defect is located on the {location}"
     )
-    severity = interval = planet = None
+    severity = interval = planet = crack = None
     if detected:
-        severity, interval = _severity(
+        severity, interval, crack = _severity(
             recording, at_speed, location, a, settings, sim_duration, sim_fs, chans
         )
         identifiable = location == "planet" and planet_reason.startswith("not identified")
@@ -611,6 +643,7 @@ def _diagnose(recording, config, baseline, settings) -> DiagnosisResult:
         severity=severity,
         severity_interval=interval,
         severity_kind="equivalent spall depth, m",
+        crack_equivalent=crack,
         statistics=a["statistics"],
         thresholds=a["thresholds"],
         carrier_hz=carrier_hz,
@@ -821,12 +854,13 @@ def _identify_planet(recording, at_speed, depth, duration, fs, chans) -> tuple[i
 
 
 def _severity(recording, at_speed, location, analysis, settings, duration, fs, chans):
-    """Equivalent spall depth matching the measured excess family power, with a 95 % interval."""
+    """Equivalent spall depth matching the measured excess family power, with a 95 % interval,
+    and the equivalent root-crack stiffness loss (same fit, same relative interval)."""
     from .io import Recording
 
     measured = analysis["excess"][location]
     if measured <= 0:
-        return None, None
+        return None, None, None
 
     def excess(rec) -> float:  # the same families and speed as the measurement
         return analyse(
@@ -837,16 +871,30 @@ def _severity(recording, at_speed, location, analysis, settings, duration, fs, c
             families=analysis["families"],
         )["excess"][location]
 
-    depth = 0.05 * _static_deflection(at_speed)
-    for _ in range(3):
-        model = excess(_simulated_recording(equivalent_spall(at_speed, location, depth), duration, fs, chans))
-        if model <= 0:
-            return None, None
-        new = depth * math.sqrt(measured / model)
-        converged = abs(new / depth - 1) < 0.02
-        depth = new
-        if converged:
-            break
+    def fit(defective, size: float, ceiling: float) -> float | None:
+        """The size whose simulated excess power matches the measured one: power ∝ size^p, p = 2
+        to start (small defects), then the secant slope in log-log (a deep crack grows faster)."""
+        slope, last = 2.0, None
+        for _ in range(FIT_ITERATIONS):
+            model = excess(_simulated_recording(defective(size), duration, fs, chans))
+            if model <= 0:
+                return None
+            if last is not None and last[0] != size and last[1] != model:
+                slope = min(max(math.log(model / last[1]) / math.log(size / last[0]), 0.5), 8.0)
+            last = (size, model)
+            new = min(size * (measured / model) ** (1 / slope), ceiling)
+            converged = abs(new / size - 1) < 0.02
+            size = new
+            if converged or size == ceiling:
+                break
+        return size
+
+    depth = fit(
+        lambda d: equivalent_spall(at_speed, location, d), 0.05 * _static_deflection(at_speed), math.inf
+    )
+    if depth is None:
+        return None, None, None
+    loss = fit(lambda x: equivalent_crack(at_speed, location, x), 0.1, MAX_CRACK_LOSS)
     # spread of the measured excess power under the record's noise: fresh noise on the fitted model
     rng = np.random.default_rng(settings.seed + 1)
     noise = {k: _noise_level(v, recording.fs) for k, v in recording.channels.items() if k in chans}
@@ -869,7 +917,9 @@ def _severity(recording, at_speed, location, analysis, settings, duration, fs, c
     # the estimate scales as sqrt(excess power): its relative spread under the record's noise
     rel = np.sqrt(np.asarray(spread) / max(np.mean(spread), 1e-300))
     lo, hi = np.quantile(rel, [0.025, 0.975])
-    return float(depth), (float(depth * min(lo, 1.0)), float(depth * max(hi, 1.0)))
+    lo, hi = min(lo, 1.0), max(hi, 1.0)
+    crack = None if loss is None else (float(loss), float(loss * lo), float(min(loss * hi, MAX_CRACK_LOSS)))
+    return float(depth), (float(depth * lo), float(depth * hi)), crack
 
 
 def _noise_level(x: np.ndarray, fs: float) -> float:
