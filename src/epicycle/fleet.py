@@ -384,6 +384,7 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
             severity=res.severity or math.nan,
             severity_low=res.severity_interval[0] if res.severity_interval else math.nan,
             severity_high=res.severity_interval[1] if res.severity_interval else math.nan,
+            crack_stiffness_loss=res.crack_equivalent[0] if res.crack_equivalent else math.nan,
             planet_reason=res.planet_reason,
             carrier_hz=res.carrier_hz,
         )
