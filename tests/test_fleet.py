@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from epicycle import simulate
 from epicycle.cli import main
 from epicycle.errors import ConfigError
 from epicycle.fleet import (
@@ -301,3 +302,24 @@ def test_fleet_diagnose(tmp_path, cluster):
     assert "file not found" in t.loc[str(tmp_path / "missing.parquet"), "reason"]
     again = fleet_diagnose(manifest, out, scheduler=cluster.scheduler_address)
     assert again.skipped == 3 and again.done == 0
+
+
+def test_a_case_row_carries_the_indicators_of_its_window(tmp_path):
+    import pyarrow.parquet as pq
+
+    from epicycle.config import validate_config
+    from epicycle.signal import ripple, thd
+
+    spec, base = load_spec(_spec(tmp_path, duration=1.0))
+    c = cases(spec, base)[0]
+    (tmp_path / "out").mkdir()
+    task = {"run": spec.run.model_dump(), "record": spec.record.model_dump(), "seed": 0}
+    run_case({**task, "id": c.id, "params": c.params, "config": c.config, "out_dir": str(tmp_path / "out")})
+    row = pq.read_table(tmp_path / "out" / "cases" / "status=ok" / f"{c.id}.parquet").to_pylist()[0]
+    res = simulate(validate_config(c.config), spec.run.duration, spec.run.fs)
+    m = res.window(spec.run.start)
+    i_g, v = res["generator_current"][m], res["vibration"][m]
+    assert row["ind.generator_current.thd_matlab_pct"] == pytest.approx(thd(i_g, res.fs).percent, rel=1e-12)
+    assert row["ind.generator_current.ripple"] == pytest.approx(ripple(i_g).ripple_ratio, rel=1e-12)
+    assert row["ind.vibration.rms"] == pytest.approx(np.std(v), rel=1e-12) and row["ind.vibration.rms"] > 0
+    assert row["out.sun_speed.mean"] == pytest.approx(np.mean(res["sun_speed"][m]), rel=1e-12)

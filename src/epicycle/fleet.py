@@ -295,19 +295,24 @@ def _write_row(out_dir: Path, row: dict[str, Any]) -> None:
         _row_path(out_dir, row["case_id"], "failed").unlink(missing_ok=True)
 
 
-def _indicators(res, start: float, channels: list[str]) -> dict[str, float]:
+def _indicators(res, start: float) -> dict[str, float]:
+    """Condition indicators of the statistics window: ripple ratio, kurtosis and MATLAB-convention
+    THD of each current; RMS, kurtosis and crest factor of the ring transducer's vibration."""
     from .signal import ripple, thd
 
     out = {}
     m = res.window(start)
-    for ch in channels:
+    for ch in ("motor_current", "generator_current", "vibration"):
         x = res[ch][m]
         if x.size < 16 or np.ptp(x) == 0:
             continue
         r = ripple(x)
-        out[f"ind.{ch}.ripple"] = r.ripple_ratio
+        if ch == "vibration":
+            out.update({"ind.vibration.rms": r.ac_rms, "ind.vibration.crest_factor": r.crest_factor})
+        else:
+            out[f"ind.{ch}.ripple"] = r.ripple_ratio
+            out[f"ind.{ch}.thd_matlab_pct"] = thd(x, res.fs).percent
         out[f"ind.{ch}.kurtosis"] = r.kurtosis
-        out[f"ind.{ch}.thd_matlab_pct"] = thd(x, res.fs).percent
     return out
 
 
@@ -340,7 +345,7 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
             row[f"out.{ch}.peak_to_peak"] = float(np.ptp(x))
         row["out.energy_residual"] = res.energy.relative_residual
         if rec["indicators"]:
-            row.update(_indicators(res, run["start"], [c for c in ("motor_current", "generator_current")]))
+            row.update(_indicators(res, run["start"]))
         for k in ("method", "steps", "segments"):
             row[f"solver.{k}"] = res.solver[k]
         if rec["signals"]:
