@@ -29,6 +29,21 @@ def test_detectability_study_small(tmp_path):
     assert "Detection limit" in paths["report"].read_text("utf-8")
 
 
+def test_study_reports_how_often_the_transducer_names_the_planet(tmp_path):
+    res = detectability(
+        "paper",
+        snrs=(20.0,),
+        n_sizes=3,
+        types=("spall",),
+        locations=("planet",),
+        realizations=10,
+        duration=8.0,
+    )
+    named = res.planet_named["planet/spall"]["20.0"]  # sizes 0.2, 2 and 20 µm, on planet 1
+    assert named[-1] >= 0.9 and named[0] <= 0.3  # no planet stands out under a 0.2 µm spall
+    assert "planet named from vibration" in res.table_markdown()
+
+
 def test_study_cli_rejects_bad_options(capsys):
     assert main(["study", "detectability", "--types", "rust"]) == 2
     assert "unknown type" in capsys.readouterr().err

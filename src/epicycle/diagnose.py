@@ -716,9 +716,12 @@ def _planet_averages(recording, config) -> dict[int, np.ndarray]:
     Each sample is weighted by a Hann window of span 2π/N around the moment planet n passes the
     transducer (``vibration.sensor_angle_deg``; the carrier angle is zero when planet 1 is at the
     reference) and averaged synchronously with the planets' rotation relative to the carrier
-    (``Z_r·θ_c/Z_p``: Z_p mesh periods per turn). Returns each planet's average over one turn
-    (``SAMPLES_PER_TOOTH`` per tooth) with the mesh harmonics (orders that are multiples of Z_p)
-    and DC removed: what is left is what that planet's own teeth add.
+    (``Z_r·θ_c/Z_p``: Z_p mesh periods per turn). The average is the weighted *median* over the
+    turns, not McFadden's mean: a transient confined to a few turns (a start-up, a gust) would
+    otherwise load the average of whichever planet passed the transducer then (a simulated
+    record's first 0.5 s made planet 1's residual 5× the others'). Returns each planet's average
+    over one turn (``SAMPLES_PER_TOOTH`` per tooth) with the mesh harmonics (orders that are
+    multiples of Z_p) and DC removed: what is left is what that planet's own teeth add.
 
     McFadden 1994, "Window functions for the calculation of the time domain averages of the
     vibration of the individual planet gears and sun gear in an epicyclic gearbox", J. Vib. Acoust.
@@ -735,10 +738,14 @@ def _planet_averages(recording, config) -> dict[int, np.ndarray]:
     grid = phi[0] + np.arange(turns * per) * (2 * math.pi / per)
     x = np.interp(grid, phi, recording["vibration"]).reshape(turns, per)
     at = np.interp(grid, phi, theta).reshape(turns, per) - math.radians(config.vibration.sensor_angle_deg)
+    order = np.argsort(x, axis=0)
+    x_sorted = np.take_along_axis(x, order, axis=0)
     out = {}
     for n, psi in enumerate(planet_positions(gs), start=1):
-        w = transmission_window(at + psi, 2 * math.pi / gs.n_planets)
-        avg = (w * x).sum(axis=0) / np.maximum(w.sum(axis=0), 1e-300)
+        w = np.take_along_axis(transmission_window(at + psi, 2 * math.pi / gs.n_planets), order, axis=0)
+        cum = np.cumsum(w, axis=0)
+        median = np.argmax(cum >= 0.5 * cum[-1], axis=0)  # weighted median over the turns
+        avg = x_sorted[median, np.arange(per)]
         spec = np.fft.rfft(avg - avg.mean())
         spec[:: gs.planet_teeth] = 0.0
         out[n] = np.fft.irfft(spec, n=per)

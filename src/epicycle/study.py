@@ -39,6 +39,9 @@ class DetectabilityResult:
     roc: dict[str, Any] = field(default_factory=dict)
     realizations: int = 0
     duration: float = 0.0
+    # "planet/type" -> snr -> per size: share of realizations in which the ring transducer's
+    # windowed averages name the damaged planet (planet 1) — the diagnosis's rule
+    planet_named: dict[str, dict[str, list[float]]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -50,6 +53,7 @@ class DetectabilityResult:
             "detection_limit_90pct": self.limits,
             "realizations": self.realizations,
             "duration_s": self.duration,
+            "planet_named_from_vibration": self.planet_named,
         }
 
     def table_markdown(self) -> str:
@@ -64,6 +68,12 @@ class DetectabilityResult:
                     for v in by_ind.values()
                 ]
                 lines.append(f"| {key} ({unit}) | {snr} | " + " | ".join(cells) + " |")
+        for key, by_snr in self.planet_named.items():
+            sizes = self.sizes[key.split("/")[1]]
+            head = ["planet named from vibration", "SNR dB", *[f"{x:.3g}" for x in sizes]]
+            lines += ["", "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+            for snr, shares in by_snr.items():
+                lines.append(f"| {key} | {snr} | " + " | ".join(f"{100 * v:.0f} %" for v in shares) + " |")
         return "\n".join(lines)
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
@@ -82,7 +92,9 @@ class DetectabilityResult:
             f"{self.realizations} noise realizations per case, records of {self.duration:g} s. "
             "Detection limit: smallest size detected with probability ≥ 90 % at a 1 % false-alarm "
             "rate (threshold = 99th percentile on healthy records), interpolated on log size. "
-            "SNR: current ripple RMS over noise RMS.\n\n"
+            "SNR: current ripple RMS over noise RMS (vibration: its RMS over the noise's). The "
+            "planet tables give the share of realizations in which the ring transducer names the "
+            "damaged planet.\n\n"
             + self.table_markdown()
             + "\n\n"
             + "\n".join(f"![{k}]({p.name})" for k, p in paths.items() if p.suffix == ".png")
@@ -197,8 +209,18 @@ def detectability(
     import warnings
 
     from .config import load_preset
-    from .diagnose import DiagnosisSettings, _decimate, _families, _guard, _line_stats, _psd
+    from .diagnose import (
+        DiagnosisSettings,
+        _decimate,
+        _families,
+        _guard,
+        _identify_planet_from_vibration,
+        _line_stats,
+        _planet_averages,
+        _psd,
+    )
     from .errors import GeometryWarning
+    from .io import Recording
     from .kinematics import fault_frequencies
     from .signal import ripple, thd
     from .simulation import simulate
@@ -218,13 +240,28 @@ def detectability(
     fs = max(8 * f_max, 400.0)
     rng = np.random.default_rng(seed)
 
+    transducer = {}  # the vibration and carrier angle of each planet run, for naming the planet
+
     def band_limited(c) -> dict[str, np.ndarray]:
         res = simulate(c, duration, fs)
+        if c.defects and c.defects[0].gear == "planet":
+            transducer[id(c.defects[0])] = (res["vibration"], res["carrier_angle"])
         return {
             k: _decimate(res[k], res.fs, f_max)
             for k in ("motor_current", "generator_current")
             if np.ptp(res[k]) > 0
         }
+
+    def named(defect, snr: float) -> float:
+        """Share of noisy realizations in which the windowed averages name planet 1."""
+        vib, angle = transducer[id(defect)]
+        sd = float(np.std(vib)) / 10 ** (snr / 20)
+        hits = 0
+        for _ in range(realizations):
+            rec = Recording("study", fs, {"vibration": vib + rng.normal(scale=sd, size=vib.size)}, angle)
+            planet, _ = _identify_planet_from_vibration(rec, cfg, _planet_averages(rec, cfg))
+            hits += planet == 1
+        return hits / realizations
 
     if progress:
         progress("healthy")
@@ -260,15 +297,19 @@ def detectability(
     pdet: dict = {}
     limits: dict = {}
     roc: dict = {}
+    planet_named: dict = {}
     for loc in locations:
         for kind in types:
             key = f"{loc}/{kind}"
             auc[key], pdet[key], limits[key] = {}, {}, {}
-            runs = []
+            runs, defects = [], []
             for size in sizes[kind]:
                 if progress:
                     progress(f"{key} {size:.3g}")
-                runs.append(band_limited(cfg.model_copy(update={"defects": (_defect(loc, kind, size),)})))
+                defects.append(_defect(loc, kind, size))
+                runs.append(band_limited(cfg.model_copy(update={"defects": (defects[-1],)})))
+            if loc == "planet" and gs.n_planets > 1:
+                planet_named[key] = {str(snr): [named(d, snr) for d in defects] for snr in snrs}
             for snr in snrs:
                 h = base_scores[loc, snr]
                 auc[key][str(snr)] = {ind: [] for ind in INDICATORS}
@@ -287,4 +328,6 @@ def detectability(
                 limits[key][str(snr)] = {
                     ind: _limit(sizes[kind], pdet[key][str(snr)][ind]) for ind in INDICATORS
                 }
-    return DetectabilityResult(preset, list(snrs), sizes, auc, pdet, limits, roc, realizations, duration)
+    return DetectabilityResult(
+        preset, list(snrs), sizes, auc, pdet, limits, roc, realizations, duration, planet_named
+    )
