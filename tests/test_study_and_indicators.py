@@ -41,6 +41,7 @@ def test_study_reports_how_often_the_transducer_names_the_planet(tmp_path):
     )
     named = res.planet_named["planet/spall"]["20.0"]  # sizes 0.2, 2 and 20 µm, on planet 1
     assert named[-1] >= 0.9 and named[0] <= 0.3  # no planet stands out under a 0.2 µm spall
+    assert max(res.planet_misnamed["planet/spall"]["20.0"]) <= 0.1
     assert "planet named from vibration" in res.table_markdown()
 
 

@@ -42,6 +42,7 @@ class DetectabilityResult:
     # "planet/type" -> snr -> per size: share of realizations in which the ring transducer's
     # windowed averages name the damaged planet (planet 1) — the diagnosis's rule
     planet_named: dict[str, dict[str, list[float]]] = field(default_factory=dict)
+    planet_misnamed: dict[str, dict[str, list[float]]] = field(default_factory=dict)  # another planet
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -54,6 +55,7 @@ class DetectabilityResult:
             "realizations": self.realizations,
             "duration_s": self.duration,
             "planet_named_from_vibration": self.planet_named,
+            "planet_misnamed_from_vibration": self.planet_misnamed,
         }
 
     def table_markdown(self) -> str:
@@ -73,7 +75,12 @@ class DetectabilityResult:
             head = ["planet named from vibration", "SNR dB", *[f"{x:.3g}" for x in sizes]]
             lines += ["", "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
             for snr, shares in by_snr.items():
-                lines.append(f"| {key} | {snr} | " + " | ".join(f"{100 * v:.0f} %" for v in shares) + " |")
+                wrong = self.planet_misnamed.get(key, {}).get(snr, [0.0] * len(shares))
+                cells = [
+                    f"{100 * v:.0f} %" + (f" ({100 * x:.0f} % wrong)" if x else "")
+                    for v, x in zip(shares, wrong, strict=True)
+                ]
+                lines.append(f"| {key} | {snr} | " + " | ".join(cells) + " |")
         return "\n".join(lines)
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
@@ -252,16 +259,18 @@ def detectability(
             if np.ptp(res[k]) > 0
         }
 
-    def named(defect, snr: float) -> float:
-        """Share of noisy realizations in which the windowed averages name planet 1."""
+    def named(defect, snr: float) -> tuple[float, float]:
+        """Shares of noisy realizations in which the windowed averages name planet 1 (the damaged
+        one) and another planet."""
         vib, angle = transducer[id(defect)]
         sd = float(np.std(vib)) / 10 ** (snr / 20)
-        hits = 0
+        right = wrong = 0
         for _ in range(realizations):
             rec = Recording("study", fs, {"vibration": vib + rng.normal(scale=sd, size=vib.size)}, angle)
             planet, _ = _identify_planet_from_vibration(rec, cfg, _planet_averages(rec, cfg))
-            hits += planet == 1
-        return hits / realizations
+            right += planet == 1
+            wrong += planet not in (None, 1)
+        return right / realizations, wrong / realizations
 
     if progress:
         progress("healthy")
@@ -298,6 +307,7 @@ def detectability(
     limits: dict = {}
     roc: dict = {}
     planet_named: dict = {}
+    planet_misnamed: dict = {}
     for loc in locations:
         for kind in types:
             key = f"{loc}/{kind}"
@@ -309,7 +319,9 @@ def detectability(
                 defects.append(_defect(loc, kind, size))
                 runs.append(band_limited(cfg.model_copy(update={"defects": (defects[-1],)})))
             if loc == "planet" and gs.n_planets > 1:
-                planet_named[key] = {str(snr): [named(d, snr) for d in defects] for snr in snrs}
+                shares = {str(snr): [named(d, snr) for d in defects] for snr in snrs}
+                planet_named[key] = {snr: [r for r, _ in v] for snr, v in shares.items()}
+                planet_misnamed[key] = {snr: [w for _, w in v] for snr, v in shares.items()}
             for snr in snrs:
                 h = base_scores[loc, snr]
                 auc[key][str(snr)] = {ind: [] for ind in INDICATORS}
@@ -329,5 +341,15 @@ def detectability(
                     ind: _limit(sizes[kind], pdet[key][str(snr)][ind]) for ind in INDICATORS
                 }
     return DetectabilityResult(
-        preset, list(snrs), sizes, auc, pdet, limits, roc, realizations, duration, planet_named
+        preset,
+        list(snrs),
+        sizes,
+        auc,
+        pdet,
+        limits,
+        roc,
+        realizations,
+        duration,
+        planet_named,
+        planet_misnamed,
     )
