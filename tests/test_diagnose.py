@@ -271,3 +271,33 @@ def test_a_crack_is_sized_as_an_equivalent_crack_too(paper, crack):
     assert loss == pytest.approx(crack.stiffness_loss, rel=0.25) and lo <= loss <= hi
     assert res.as_dict()["crack_equivalent"] == [loss, lo, hi]
     assert "If it is a root crack: stiffness loss" in res.to_markdown()
+
+
+def test_line_shape_tells_the_pulse_width_not_spall_from_crack(paper):
+    """A spall and a root crack both change the mesh force by a pulse of the window's shape (error
+    × k, or stiffness loss × static deflection), so the currents see the pulse's width, not its
+    cause: a spall as wide as the crack's engagement has the crack's line shape, a 10° spall not.
+    This is why the diagnosis reports an equivalent of each instead of a type."""
+    from epicycle.config import Crack
+    from epicycle.diagnose import _decimate, _families, _lobes, _psd
+    from epicycle.geometry import contact_ratios
+
+    width = contact_ratios(paper.gear_set)[0] * 360 / paper.gear_set.sun_teeth
+    lobes = []
+    for defects in (
+        (),
+        (Crack(gear="sun", tooth=4, stiffness_loss=0.2),),
+        (Spall(gear="sun", tooth=4, depth=3e-6, width_deg=width),),
+        (Spall(gear="sun", tooth=4, depth=3e-6),),
+    ):
+        run = simulate(paper.model_copy(update={"defects": defects}), 20.0, 2000.0)
+        f_c = float(np.mean(run["carrier_speed"][run.window(2.0)])) / (2 * np.pi)
+        x, rate = _decimate(run["generator_current"], run.fs, 2.6 * paper.gear_set.ring_teeth * f_c)
+        f, p = _psd(x, rate)
+        families, _ = _families(paper, f_c, rate, rate / x.size, DiagnosisSettings())
+        lobes.append(_lobes(f, p, families["sun"]))
+    shapes = [v - lobes[0] for v in lobes[1:]]  # what the defect adds to the healthy lines
+    cos = [float(np.dot(shapes[0], s) / np.linalg.norm(shapes[0]) / np.linalg.norm(s)) for s in shapes[1:]]
+    # measured: 0.980 and 0.357; what is left between the equal widths is second order (the
+    # stiffness pulse acts on the dynamic deflection, the error pulse through k(φ))
+    assert cos[0] > 0.95 and cos[1] < 0.6, cos
