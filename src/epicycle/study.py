@@ -247,22 +247,20 @@ def detectability(
     fs = max(8 * f_max, 400.0)
     rng = np.random.default_rng(seed)
 
-    transducer = {}  # the vibration and carrier angle of each planet run, for naming the planet
-
-    def band_limited(c) -> dict[str, np.ndarray]:
+    def run(c) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """The band-limited currents, and the ring transducer's vibration with the carrier angle."""
         res = simulate(c, duration, fs)
-        if c.defects and c.defects[0].gear == "planet":
-            transducer[id(c.defects[0])] = (res["vibration"], res["carrier_angle"])
-        return {
+        currents = {
             k: _decimate(res[k], res.fs, f_max)
             for k in ("motor_current", "generator_current")
             if np.ptp(res[k]) > 0
         }
+        return currents, (res["vibration"], res["carrier_angle"])
 
-    def named(defect, snr: float) -> tuple[float, float]:
+    def named(transducer, snr: float) -> tuple[float, float]:
         """Shares of noisy realizations in which the windowed averages name planet 1 (the damaged
         one) and another planet."""
-        vib, angle = transducer[id(defect)]
+        vib, angle = transducer
         sd = float(np.std(vib)) / 10 ** (snr / 20)
         right = wrong = 0
         for _ in range(realizations):
@@ -274,7 +272,7 @@ def detectability(
 
     if progress:
         progress("healthy")
-    healthy = band_limited(cfg)
+    healthy, _ = run(cfg)
     rate = next(iter(healthy.values()))[1]
     n = next(iter(healthy.values()))[0].size
     families, _ = _families(cfg, f_c, rate, rate / n, settings)
@@ -312,14 +310,15 @@ def detectability(
         for kind in types:
             key = f"{loc}/{kind}"
             auc[key], pdet[key], limits[key] = {}, {}, {}
-            runs, defects = [], []
+            runs, transducers = [], []
             for size in sizes[kind]:
                 if progress:
                     progress(f"{key} {size:.3g}")
-                defects.append(_defect(loc, kind, size))
-                runs.append(band_limited(cfg.model_copy(update={"defects": (defects[-1],)})))
+                currents, transducer = run(cfg.model_copy(update={"defects": (_defect(loc, kind, size),)}))
+                runs.append(currents)
+                transducers.append(transducer)
             if loc == "planet" and gs.n_planets > 1:
-                shares = {str(snr): [named(d, snr) for d in defects] for snr in snrs}
+                shares = {str(snr): [named(t, snr) for t in transducers] for snr in snrs}
                 planet_named[key] = {snr: [r for r, _ in v] for snr, v in shares.items()}
                 planet_misnamed[key] = {snr: [w for _, w in v] for snr, v in shares.items()}
             for snr in snrs:
