@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import warnings
 
+import numpy as np
 import pytest
 
 from epicycle.config import Config, load_preset, validate_config
@@ -69,3 +70,14 @@ def paper_literal():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GeometryWarning)
         return load_preset("paper-literal")
+
+
+def noisy(res, rng, channels=("motor_current", "generator_current"), snr=20.0, angle=False):
+    """A Recording of ``res``'s channels with white noise at ``snr`` dB relative to each channel's
+    AC RMS; with ``angle`` it carries the carrier angle (a tacho)."""
+    from epicycle.io import Recording
+
+    out = {
+        k: res[k] + rng.normal(scale=np.std(res[k]) / 10 ** (snr / 20), size=res[k].size) for k in channels
+    }
+    return Recording("test", res.fs, out, res["carrier_angle"] if angle else None)

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import noisy
 
 from epicycle import DataError, load_preset, simulate
 from epicycle.cli import main
@@ -13,21 +14,10 @@ from epicycle.config import Crack, Spall
 from epicycle.diagnose import DiagnosisSettings, analyse, diagnose
 from epicycle.io import Recording, read_recording
 
-SNR_DB = 20.0
-
 
 @pytest.fixture(scope="module")
 def paper():
     return load_preset("paper", {"solver.initial_state": "operating_point"})
-
-
-def _noisy(res, rng, snr=SNR_DB, channels=("motor_current", "generator_current")):
-    """White noise at an SNR relative to the AC (ripple) RMS of each current."""
-    out = {}
-    for k in channels:
-        x = res[k]
-        out[k] = x + rng.normal(scale=np.std(x) / 10 ** (snr / 20), size=x.size)
-    return Recording("test", res.fs, out)
 
 
 @pytest.fixture(scope="module")
@@ -39,11 +29,11 @@ def test_threshold_keeps_its_false_alarm_rate_on_fresh_noise(paper, healthy_run)
     far = 0.1
     settings = DiagnosisSettings(false_alarm_rate=far, realizations=400, seed=11)
     rng = np.random.default_rng(2024)  # records the calibration never saw
-    first = analyse(_noisy(healthy_run, rng), paper, settings)
+    first = analyse(noisy(healthy_run, rng), paper, settings)
     alarms, trials = 0, 150
     for _ in range(trials):
         a = analyse(
-            _noisy(healthy_run, rng),
+            noisy(healthy_run, rng),
             paper,
             settings,
             carrier_hz=first["carrier_hz"],
@@ -66,7 +56,7 @@ def test_threshold_keeps_its_false_alarm_rate_on_fresh_noise(paper, healthy_run)
 )
 def test_detects_locates_and_sizes(paper, defect):
     run = simulate(paper.model_copy(update={"defects": (defect,)}), 30.0, 4000.0)
-    res = diagnose(_noisy(run, np.random.default_rng(7)), paper)
+    res = diagnose(noisy(run, np.random.default_rng(7)), paper)
     assert res.detected and res.location == defect.gear
     assert res.severity == pytest.approx(defect.depth, rel=0.25)
     lo, hi = res.severity_interval
@@ -98,14 +88,14 @@ def test_planet_identifiability_statement(paper):
 def test_planet_identified_with_a_carrier_angle(paper, planet, tooth):
     spall = Spall(gear="planet", planet=planet, tooth=tooth, depth=25e-6)
     run = simulate(paper.model_copy(update={"defects": (spall,)}), 40.0, 4000.0)
-    rec = _noisy(run, np.random.default_rng(planet))
+    rec = noisy(run, np.random.default_rng(planet))
     res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), paper)
     assert res.location == "planet" and res.planet == planet
     assert res.planet_reason.startswith("identified from the mesh phase")
 
 
 def test_healthy_record_is_not_flagged(paper, healthy_run):
-    res = diagnose(_noisy(healthy_run, np.random.default_rng(99)), paper)
+    res = diagnose(noisy(healthy_run, np.random.default_rng(99)), paper)
     assert not res.detected and res.location is None and res.severity is None
 
 
@@ -113,7 +103,7 @@ def test_tsa_indicators_with_a_carrier_angle(paper):
     run = simulate(
         paper.model_copy(update={"defects": (Spall(gear="ring", tooth=3, depth=8e-6),)}), 20.0, 4000.0
     )
-    rec = _noisy(run, np.random.default_rng(3))
+    rec = noisy(run, np.random.default_rng(3))
     rec = Recording(rec.source, rec.fs, rec.channels, run["carrier_angle"])
     res = diagnose(rec, paper)
     ind = res.indicators["generator_current"]
@@ -185,7 +175,7 @@ def test_cli_diagnose_json_and_png(tmp_path, capsys, paper):
     run = simulate(
         paper.model_copy(update={"defects": (Spall(gear="sun", tooth=2, depth=8e-6),)}), 20.0, 2000.0
     )
-    rec = _noisy(run, np.random.default_rng(4))
+    rec = noisy(run, np.random.default_rng(4))
     run.channels.update(rec.channels)
     path = tmp_path / "run.parquet"
     run.save(path)
@@ -265,7 +255,7 @@ def test_own_lines_exclude_what_another_locations_impact_comb_reaches(paper):
 )
 def test_a_crack_is_sized_as_an_equivalent_crack_too(paper, crack):
     run = simulate(paper.model_copy(update={"defects": (crack,)}), 30.0, 4000.0)
-    res = diagnose(_noisy(run, np.random.default_rng(3)), paper)
+    res = diagnose(noisy(run, np.random.default_rng(3)), paper)
     assert res.detected and res.location == crack.gear
     loss, lo, hi = res.crack_equivalent
     assert loss == pytest.approx(crack.stiffness_loss, rel=0.25) and lo <= loss <= hi

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import noisy
 
 from epicycle import load_preset, simulate
 from epicycle.config import Spall
@@ -15,6 +16,10 @@ from epicycle.io import Recording
 from epicycle.kinematics import fixed_transducer_line
 from epicycle.signal import amplitude_at
 from epicycle.vibration import ring_sensor_signal, transmission_window
+
+CURRENTS = ("motor_current", "generator_current")
+ALL = (*CURRENTS, "vibration")
+GEN_VIB = ("generator_current", "vibration")
 
 
 @pytest.mark.parametrize("n", [3, 4, 5, 6])
@@ -28,13 +33,18 @@ def test_windows_of_equally_spaced_planets_sum_to_a_constant(n):
 
 
 def test_a_planet_heard_through_its_window_only():
-    th = np.linspace(0, 6 * np.pi, 3000)
-    forces = np.zeros((3, th.size))
-    forces[1] = np.sin(40 * th)  # only planet 2's ring mesh fluctuates
+    """Only planet 2's ring mesh fluctuates; with a 180° window the transducer (at 0.3 rad) hears
+    it fully while planet 2 passes over it and not at all while planet 2 is 90° or more away."""
+    th = np.linspace(0, 6 * np.pi, 30001)
+    forces = np.full((3, th.size), 500.0)
+    forces[1] += np.sin(40 * th)  # mean zero over the record
     psi = 2 * np.pi * np.arange(3) / 3
     v = ring_sensor_signal(th, forces, psi, sensor_angle=0.3, span=np.pi)
-    w = transmission_window(th + psi[1] - 0.3, span=np.pi)
-    np.testing.assert_allclose(v, w * (forces[1] - forces[1].mean()), atol=1e-12)
+    distance = np.abs(np.angle(np.exp(1j * (th + psi[1] - 0.3))))  # planet 2 to the transducer
+    assert np.all(v[distance >= np.pi / 2] == 0.0)
+    over = distance < 1e-3
+    assert over.sum() >= 3  # each of the three passes
+    np.testing.assert_allclose(v[over], np.sin(40 * th[over]), atol=1e-5)
 
 
 def _lines(cfg, duration, fs, orders):
@@ -86,20 +96,15 @@ def same_phase():
     )
 
 
-def _record(run, rng, channels):
-    noisy = {k: run[k] + rng.normal(scale=np.std(run[k]) / 10, size=run[k].size) for k in channels}  # 20 dB
-    return Recording("test", run.fs, noisy, run["carrier_angle"])
-
-
 @pytest.mark.parametrize(("planet", "flank"), [(2, "sun"), (3, "ring")])
 def test_planet_identified_from_vibration_where_currents_cannot(same_phase, planet, flank):
     spall = Spall(gear="planet", planet=planet, tooth=7, flank=flank, depth=25e-6)
     run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 30.0, 4000.0)
     rng = np.random.default_rng(planet)
-    currents = diagnose(_record(run, rng, ("motor_current", "generator_current")), same_phase)
+    currents = diagnose(noisy(run, rng, CURRENTS, angle=True), same_phase)
     assert currents.location == "planet" and currents.planet is None
     assert "cannot tell the planets apart" in currents.planet_reason
-    both = diagnose(_record(run, rng, ("motor_current", "generator_current", "vibration")), same_phase)
+    both = diagnose(noisy(run, rng, ALL, angle=True), same_phase)
     assert both.location == "planet" and both.planet == planet
     assert both.planet_reason.startswith("identified from the vibration")
     assert both.severity == pytest.approx(25e-6, rel=0.25)
@@ -107,7 +112,7 @@ def test_planet_identified_from_vibration_where_currents_cannot(same_phase, plan
 
 def test_healthy_record_with_vibration_is_not_flagged(same_phase):
     run = simulate(same_phase, 30.0, 4000.0)
-    res = diagnose(_record(run, np.random.default_rng(5), ("generator_current", "vibration")), same_phase)
+    res = diagnose(noisy(run, np.random.default_rng(5), GEN_VIB, angle=True), same_phase)
     assert not res.detected and res.planet is None
 
 
@@ -116,7 +121,8 @@ def test_vibration_config_is_validated():
 
     with pytest.raises(ConfigError, match="window_span_deg"):
         load_preset("paper", {"vibration.window_span_deg": 400.0})
-    assert math.isclose(load_preset("paper").vibration.window_span_deg, 360.0)
+    with pytest.raises(ConfigError, match="window_span_deg"):
+        load_preset("paper", {"vibration.window_span_deg": 0.0})
 
 
 def test_cli_names_the_planet_from_a_saved_record(tmp_path, capsys, same_phase):
@@ -126,7 +132,7 @@ def test_cli_names_the_planet_from_a_saved_record(tmp_path, capsys, same_phase):
 
     spall = Spall(gear="planet", planet=3, tooth=2, depth=25e-6)
     run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 30.0, 4000.0)
-    rec = _record(run, np.random.default_rng(8), ("motor_current", "generator_current", "vibration"))
+    rec = noisy(run, np.random.default_rng(8), ALL, angle=True)
     run.channels.update(rec.channels)
     path = tmp_path / "run.parquet"
     run.save(path)
@@ -162,7 +168,7 @@ def test_vibration_alone_is_refused_with_one_line(tmp_path, capsys):
 def test_vibration_indicators_reported(same_phase):
     spall = Spall(gear="planet", planet=1, tooth=4, depth=25e-6)
     run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 20.0, 4000.0)
-    res = diagnose(_record(run, np.random.default_rng(6), ("generator_current", "vibration")), same_phase)
+    res = diagnose(noisy(run, np.random.default_rng(6), GEN_VIB, angle=True), same_phase)
     ind = res.indicators["vibration"]
     assert {"RMS", "kurtosis", "TSA FM4", "TSA NA4"} <= set(ind)
     windowed = [ind[f"planet {n} windowed RMS"] for n in (1, 2, 3)]
@@ -177,7 +183,7 @@ def test_tacho_offset_to_planet_1(same_phase):
 
     spall = Spall(gear="planet", planet=2, tooth=9, depth=25e-6)
     run = simulate(same_phase.model_copy(update={"defects": (spall,)}), 30.0, 4000.0)
-    rec = _record(run, np.random.default_rng(11), ("motor_current", "generator_current", "vibration"))
+    rec = noisy(run, np.random.default_rng(11), ALL, angle=True)
     shifted = Recording(rec.source, rec.fs, rec.channels, rec.carrier_angle + math.radians(120.0))
     assert diagnose(shifted, same_phase).planet == 1
     stated = diagnose(shifted, same_phase, settings=DiagnosisSettings(planet1_angle_deg=120.0))

@@ -435,10 +435,8 @@ def diagnose_cmd(
         if res.severity is not None:
             lo, hi = res.severity_interval
             out.print(f"severity ({res.severity_kind}): {res.severity:.3g} [{lo:.3g}, {hi:.3g}]")
-        if res.crack_equivalent is not None:
-            from .diagnose import _crack_text
-
-            out.print(f"if it is a root crack: {_crack_text(res.crack_equivalent)}")
+        if res.crack_text:
+            out.print(f"if it is a root crack: {res.crack_text}")
     if out_path is not None:
         out.print(f"wrote {out_path}")
 

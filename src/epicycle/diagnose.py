@@ -127,6 +127,16 @@ class DiagnosisResult:
         plt.close(fig)
         return fig
 
+    @property
+    def crack_text(self) -> str | None:
+        """The equivalent root crack in words (None when there is none)."""
+        if self.crack_equivalent is None:
+            return None
+        loss, lo, hi = self.crack_equivalent
+        if loss >= MAX_CRACK_LOSS:
+            return f"a stiffness loss ≥ {MAX_CRACK_LOSS:g} (no crack of that gear's tooth explains it)"
+        return f"stiffness loss {loss:.3g} of the tooth's mesh (95 % interval {lo:.3g} – {hi:.3g})"
+
     def as_dict(self) -> dict[str, Any]:
         return {
             "detected": self.detected,
@@ -174,21 +184,14 @@ class DiagnosisResult:
                     f"Severity ({self.severity_kind}): {self.severity:.3g} (95 % interval "
                     f"{lo:.3g} – {hi:.3g})."
                 )
-            if self.crack_equivalent is not None:
-                lines.append(f"If it is a root crack: {_crack_text(self.crack_equivalent)}.")
+            if self.crack_text:
+                lines.append(f"If it is a root crack: {self.crack_text}.")
         lines += ["", "Indicators:", ""]
         for ch, table in self.indicators.items():
             lines.append(
                 f"- {ch}: " + ", ".join(f"{k} {v:.4g}" for k, v in table.items() if isinstance(v, float))
             )
         return "\n".join(lines) + "\n"
-
-
-def _crack_text(crack: tuple[float, float, float]) -> str:
-    loss, lo, hi = crack
-    if loss >= MAX_CRACK_LOSS:
-        return f"a stiffness loss ≥ {MAX_CRACK_LOSS:g} (no crack of that gear's tooth explains it)"
-    return f"stiffness loss {loss:.3g} of the tooth's mesh (95 % interval {lo:.3g} – {hi:.3g})"
 
 
 # ---------------------------------------------------------------------------- analysis pieces

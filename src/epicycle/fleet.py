@@ -42,7 +42,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from . import __version__
-from .errors import ConfigError, DataError, EpicycleError
+from .errors import ConfigError, DataError
 
 
 class _Spec(BaseModel):
@@ -316,21 +316,34 @@ def _indicators(res, start: float) -> dict[str, float]:
     return out
 
 
-def run_case(task: dict[str, Any]) -> dict[str, Any]:
-    """Simulate one case and write its row (runs on a worker; never raises for a bad case)."""
+def _recorded(task: dict[str, Any], work) -> dict[str, Any]:
+    """Validate the task's configuration, let ``work(config, row)`` fill its row, and write the row
+    whatever happens: an invalid parameter, a diverging solver or a bug is recorded as ``failed``
+    with its reason, and the sweep goes on. Returns the short status."""
     import warnings
 
     from .config import validate_config
     from .errors import GeometryWarning
-    from .simulation import simulate
 
     t0 = time.perf_counter()
-    out_dir = Path(task["out_dir"])
     row = _base_row(task)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", GeometryWarning)
             cfg = validate_config(task["config"])
+        work(cfg, row)
+    except Exception as err:
+        row.update(status="failed", reason=f"{type(err).__name__}: {err}")
+    row["wall_time_s"] = time.perf_counter() - t0
+    _write_row(Path(task["out_dir"]), row)
+    return _short(row)
+
+
+def run_case(task: dict[str, Any]) -> dict[str, Any]:
+    """Simulate one case and write its row (runs on a worker; never raises for a bad case)."""
+    from .simulation import simulate
+
+    def work(cfg, row) -> None:
         run, rec = task["run"], task["record"]
         res = simulate(cfg, run["duration"], run["fs"])
         window = res.window(run["start"])
@@ -349,32 +362,19 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
         for k in ("method", "steps", "segments"):
             row[f"solver.{k}"] = res.solver[k]
         if rec["signals"]:
-            (out_dir / "signals").mkdir(exist_ok=True)
-            res.save(out_dir / "signals" / f"{task['id']}.parquet")
-    except EpicycleError as err:
-        row.update(status="failed", reason=f"{type(err).__name__}: {err}")
-    except Exception as err:  # a bug or a library failure: recorded, the sweep goes on
-        row.update(status="failed", reason=f"{type(err).__name__}: {err}")
-    row["wall_time_s"] = time.perf_counter() - t0
-    _write_row(out_dir, row)
-    return _short(row)
+            signals = Path(task["out_dir"]) / "signals"
+            signals.mkdir(exist_ok=True)
+            res.save(signals / f"{task['id']}.parquet")
+
+    return _recorded(task, work)
 
 
 def run_record(task: dict[str, Any]) -> dict[str, Any]:
     """Diagnose one measured record and write its row (a fleet-diagnosis task)."""
-    import warnings
-
-    from .config import validate_config
     from .diagnose import DiagnosisSettings, diagnose
-    from .errors import GeometryWarning
     from .io import read_recording
 
-    t0 = time.perf_counter()
-    row = _base_row(task)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", GeometryWarning)
-            cfg = validate_config(task["config"])
+    def work(cfg, row) -> None:
         kw = task["read"]
         rec = read_recording(task["file"], **kw)
         base = read_recording(task["baseline"], **kw) if task.get("baseline") else None
@@ -395,13 +395,8 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
         )
         for loc, v in res.statistics.items():
             row[f"stat.{loc}"] = v / res.thresholds[loc]
-    except EpicycleError as err:
-        row.update(status="failed", reason=f"{type(err).__name__}: {err}")
-    except Exception as err:
-        row.update(status="failed", reason=f"{type(err).__name__}: {err}")
-    row["wall_time_s"] = time.perf_counter() - t0
-    _write_row(Path(task["out_dir"]), row)
-    return _short(row)
+
+    return _recorded(task, work)
 
 
 def _short(row: dict[str, Any]) -> dict[str, Any]:
