@@ -2,6 +2,8 @@
 
     python benchmarks/bench_diagnosis.py            # 24 defect + 72 healthy cases, 60 s at 10 kHz
     python benchmarks/bench_diagnosis.py --cases 6  # quicker
+    python benchmarks/bench_diagnosis.py --preset nrel-5mw --variation 0.25   # rotor torque ±25 %
+    python benchmarks/bench_diagnosis.py --variation 0.08 --tacho   # set point ±8 %, with a tacho
     python benchmarks/bench_diagnosis.py --vibration --locations planet --cases 24 --healthy 24 --duration 30
     python benchmarks/bench_diagnosis.py --set gear_set.planet_teeth=33 --set gear_set.ring_teeth=84 \
         --set gear_set.strict=false --cases 24 --healthy 24   # N divides Z_p: shared lines
@@ -31,20 +33,59 @@ warnings.simplefilter("ignore")
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import diagnose  # noqa: E402
-from epicycle.io import Recording  # noqa: E402
+from epicycle.io import ModelInputs, Recording  # noqa: E402
 
 # depth ranges (m) above the 20 dB detection limits of `epicycle study detectability --preset paper`
 # (1.9 µm sun, 17 µm planet and ring for 14 s records; 60 s records resolve about 2× smaller)
-RANGES = {"sun": (2e-6, 6e-6), "planet": (16e-6, 40e-6), "ring": (16e-6, 40e-6)}
+RANGES = {
+    "paper": {"sun": (2e-6, 6e-6), "planet": (16e-6, 40e-6), "ring": (16e-6, 40e-6)},
+    # nrel-5mw: 20 µm spalls on the sun and planet 2 are found and sized at constant speed (issue 11)
+    "nrel-5mw": {"sun": (20e-6, 60e-6), "planet": (20e-6, 60e-6), "ring": (20e-6, 60e-6)},
+}
 
 
-def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: float, locations, vibration):
-    speed = base.controller.set_point * rng.uniform(0.9, 1.1)
-    cfg = base.with_overrides({"controller.set_point": speed})
+def profile(rng: np.random.Generator, duration: float, variation: float):
+    """A slow operating swing: two sines at 0.03–0.1 Hz with random phases, peak ±variation."""
+    t = np.linspace(0.0, duration + 1.0, int(20 * (duration + 1)) + 1)
+    f1, f2 = rng.uniform(0.03, 0.06), rng.uniform(0.06, 0.1)
+    shape = np.sin(2 * np.pi * f1 * t + rng.uniform(0, 2 * np.pi)) + 0.5 * np.sin(
+        2 * np.pi * f2 * t + rng.uniform(0, 2 * np.pi)
+    )
+    return t, 1.0 + variation * shape / np.abs(shape).max()
+
+
+def operating(rng: np.random.Generator, base, duration: float, variation: float):
+    """The case's configuration and inputs: mean speed (or torque) within ±10 % of nominal and,
+    with ``variation``, a swing of the speed-controller's set point or of the input torque."""
+    level = rng.uniform(0.9, 1.1)
+    if base.controller.enabled:
+        w = base.controller.set_point * level
+        if not variation:
+            return base.with_overrides({"controller.set_point": w}), None
+        t, s = profile(rng, duration, variation)
+        cfg = base.with_overrides({"controller.set_point": 0.0})
+        return cfg, ModelInputs(set_point_series=(t, w * s))
+    torque = base.motor.torque * level
+    if not variation:
+        return base.with_overrides({"motor.torque": torque}), None
+    t, s = profile(rng, duration, variation)
+    return base.with_overrides({"motor.torque": 0.0}), ModelInputs(torque_series=(t, torque * s))
+
+
+def ripple_rms(x: np.ndarray, fs: float) -> float:
+    """RMS of the current about its slowly varying operating point (above 1 Hz): the ripple the
+    SNR refers to (at constant speed, the AC RMS)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    return float(np.std(sosfiltfilt(butter(4, 1.0, "highpass", fs=fs, output="sos"), x)))
+
+
+def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, variation, tacho):
+    cfg, inputs = operating(rng, base, duration, variation)
     truth = None
     if defect:
         loc = str(rng.choice(locations))
-        depth = float(np.exp(rng.uniform(*np.log(RANGES[loc]))))
+        depth = float(np.exp(rng.uniform(*np.log(ranges[loc]))))
         gs = base.gear_set
         z = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[loc]
         tooth = int(rng.integers(1, z + 1))
@@ -56,12 +97,15 @@ def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: floa
         cfg = cfg.with_defects(spall)
         truth = (loc, depth, spall.planet)
     t0 = time.perf_counter()
-    res = simulate(cfg, duration, fs)
+    res = simulate(cfg, duration, fs, inputs=inputs)
     sim_time = time.perf_counter() - t0
-    names = ("motor_current", "generator_current") + (("vibration",) if vibration else ())
-    ch = {k: res[k] + rng.normal(scale=np.std(res[k]) / 10, size=res[k].size) for k in names}
-    angle = res["carrier_angle"] if vibration else None
-    return Recording("held-out", res.fs, ch, angle), truth, sim_time
+    names = [k for k in ("motor_current", "generator_current") if np.ptp(res[k]) > 0]
+    names += ["vibration"] if vibration else []
+    ch = {k: res[k] + rng.normal(scale=ripple_rms(res[k], res.fs) / 10, size=res[k].size) for k in names}
+    angle = res["carrier_angle"] if vibration or tacho else None
+    speed = np.gradient(res["carrier_angle"]) * res.fs / (2 * np.pi)
+    swing = 0.5 * np.ptp(speed[int(res.fs) :: int(res.fs / 20)]) / np.mean(speed)  # after 1 s, at 20 Hz
+    return Recording("held-out", res.fs, ch, angle), truth, sim_time, swing
 
 
 def main() -> None:
@@ -76,21 +120,42 @@ def main() -> None:
         action="store_true",
         help="add the ring transducer's vibration channel and the carrier angle (planet identification)",
     )
+    ap.add_argument("--preset", default="paper", choices=sorted(RANGES))
+    ap.add_argument(
+        "--variation",
+        type=float,
+        default=0.0,
+        help="peak relative swing of the set point (speed-controlled rig) or of the input torque "
+        "(torque drive) within each record, two sines at 0.03-0.1 Hz",
+    )
+    ap.add_argument("--tacho", action="store_true", help="give the diagnosis the carrier angle")
     ap.add_argument(
         "--set", action="append", default=[], metavar="FIELD=VALUE", help="override the paper preset"
     )
     args = ap.parse_args()
     locations = args.locations.split(",")
     overrides = dict(item.split("=", 1) for item in args.set)
-    base = load_preset("paper", {"solver.initial_state": "operating_point", **overrides})
+    base = load_preset(args.preset, {"solver.initial_state": "operating_point", **overrides})
     rng = np.random.default_rng(10_000)
     located = sized = alarms = 0
     named = {"right": 0, "wrong": 0, "abstained": 0}
-    times, sims, errors = [], [], []
+    times, sims, errors, swings = [], [], [], []
     kinds = [True] * args.cases + [False] * args.healthy
     rng.shuffle(kinds)
     for i, defect in enumerate(kinds):
-        rec, truth, sim_time = case(rng, base, defect, args.duration, args.fs, locations, args.vibration)
+        rec, truth, sim_time, swing = case(
+            rng,
+            base,
+            RANGES[args.preset],
+            defect,
+            args.duration,
+            args.fs,
+            locations,
+            args.vibration,
+            args.variation,
+            args.tacho,
+        )
+        swings.append(swing)
         t0 = time.perf_counter()
         res = diagnose(rec, base)
         times.append(time.perf_counter() - t0)
@@ -122,7 +187,12 @@ def main() -> None:
     n, nh = args.cases, args.healthy
     print()
     extra = ", with vibration and carrier angle" if args.vibration else ""
-    print(f"records: {args.duration:g} s at {args.fs:g} Hz, 20 dB SNR, speed ±10 %{extra}")
+    print(
+        f"records: {args.preset}, {args.duration:g} s at {args.fs:g} Hz, "
+        "20 dB SNR (to the ripple above 1 Hz), "
+        f"mean speed ±10 %, within-record carrier swing ±{100 * min(swings):.1f}–{100 * max(swings):.1f} %"
+        f"{extra}{', tacho' if args.tacho else ', tacholess' if not args.vibration else ''}"
+    )
     print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
     print(
         f"severity within ±25 %:  {sized}/{n} = {100 * sized / n:.1f} %   (target ≥ 90 %); "

@@ -15,6 +15,7 @@ from epicycle import DataError, load_preset, simulate
 from epicycle.cli.app import main
 from epicycle.config import Crack, Spall
 from epicycle.diagnosis import DetectabilityResult, DiagnosisResult, DiagnosisSettings, analyse, diagnose
+from epicycle.diagnosis.angle import to_angle_domain
 from epicycle.io import Recording, read_recording
 from epicycle.results import to_plain
 
@@ -80,9 +81,15 @@ def test_detects_locates_and_sizes(paper, defect):
     # level on the true run spreads √(excess power) (the estimate ∝ √power) over a 95 % range of
     # about the interval's relative width (measured ratio 0.70 sun, 1.10 planet, 0.96 ring; the
     # interval's noise level, the median-PSD estimate, is ≈ 0.83 of the true σ)
+    # (analysed in the carrier-angle domain, as the diagnosis does: orders, carrier frequency 1)
     rng = np.random.default_rng(100)
-    given = dict(carrier_hz=res.carrier_hz, thresholds=res.thresholds, families=res.families)
-    excess = [analyse(noisy(run, rng), paper, **given)["excess"][res.location] for _ in range(20)]
+    given = dict(carrier_hz=1.0, thresholds=res.thresholds, families=res.families)
+    settings = DiagnosisSettings()
+
+    def in_angle(rec):
+        return to_angle_domain(rec, paper, settings, res.carrier_hz)[0]
+
+    excess = [analyse(in_angle(noisy(run, rng)), paper, **given)["excess"][res.location] for _ in range(20)]
     spread = np.ptp(np.quantile(np.sqrt(np.asarray(excess) / np.mean(excess)), [0.025, 0.975]))
     assert 0.5 < ((hi - lo) / res.severity) / spread < 1.5, ((hi - lo) / res.severity, spread)
     # 34 planet teeth, 3 planets: impacts at distinct mesh phases; without a carrier angle the

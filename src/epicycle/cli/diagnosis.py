@@ -72,7 +72,7 @@ def diagnose_cmd(
     verdict = f"DEFECT on the {res.location}" if res.detected else "no defect detected"
     out.print(
         f"{signal_file}: {verdict} (false-alarm rate {100 * far:g} %, carrier {res.carrier_hz:.5g} Hz "
-        f"from the {res.speed_source})"
+        f"from the {res.speed_source}{res.speed_text})"
     )
     t = Table()
     for col in ("location", "statistic", "threshold", "ratio", "own lines ratio"):

@@ -21,7 +21,7 @@ from epicycle.diagnosis.lines import (
 )
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.speed import estimate_carrier_hz
-from epicycle.diagnosis.thresholds import null_thresholds
+from epicycle.diagnosis.thresholds import noise_shape, null_thresholds
 from epicycle.errors import DataError
 from epicycle.signal import psd
 
@@ -99,6 +99,7 @@ def analyse(
     baseline=None,
     thresholds: dict[str, float] | None = None,
     families: dict[str, np.ndarray] | None = None,
+    indicators: bool = True,
 ) -> dict[str, Any]:
     """Statistics, thresholds and indicators of a record (steps 1–4 of :mod:`epicycle.diagnosis`).
 
@@ -117,6 +118,8 @@ def analyse(
         ``own_thresholds`` is None.
     families : dict, optional
         The line families (Hz) to use instead of computing them.
+    indicators : bool
+        Compute the classic indicators per channel (else ``indicators`` is empty).
 
     Returns
     -------
@@ -158,7 +161,7 @@ def analyse(
     stats = dict.fromkeys(LOCATIONS, 0.0)
     own = dict.fromkeys(LOCATIONS, 0.0)
     excess = dict.fromkeys(LOCATIONS, 0.0)
-    indicators: dict[str, Any] = {}
+    table: dict[str, Any] = {}
     for k, (x, _) in dec.items():
         f, p = spectra[k]
         for loc in LOCATIONS:
@@ -167,13 +170,14 @@ def analyse(
                 stats[loc] += float(np.sum(line))
                 own[loc] += float(np.sum(line[masks[loc]]))
                 excess[loc] += excess_power(f, p, families[loc], guard)
-        # the excess powers summed over the channels so far (this one included)
-        indicators[k] = current_indicators(
-            chans[k], x, rate, f_m, excess, recording.carrier_angle, gs.ring_teeth
-        )
+        if indicators:  # the excess powers summed over the channels so far (this one included)
+            table[k] = current_indicators(
+                chans[k], x, rate, f_m, excess, recording.carrier_angle, gs.ring_teeth
+            )
     if thresholds is None:
+        shapes = [noise_shape(spectra[k][1]) for k in dec]
         thresholds, own_thresholds = null_thresholds(
-            n, rate, families, ff, resolution, len(dec), settings, masks
+            n, rate, families, ff, resolution, shapes, settings, masks
         )
     else:
         own_thresholds = None
@@ -183,7 +187,7 @@ def analyse(
         "own_statistics": own,
         "own_thresholds": own_thresholds,
         "excess": excess,
-        "indicators": indicators,
+        "indicators": table,
         "spectra": spectra,
         "families": families,
         "carrier_hz": carrier_hz,

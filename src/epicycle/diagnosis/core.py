@@ -9,6 +9,7 @@ import warnings
 import numpy as np
 
 from epicycle.diagnosis.analysis import analyse
+from epicycle.diagnosis.angle import carrier_angle, to_angle_domain
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
 from epicycle.diagnosis.planets import (
     MIN_PLANET_TURNS,
@@ -65,6 +66,19 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
         return _diagnose(recording, config, baseline, settings or DiagnosisSettings())
 
 
+def check_length(recording, config, carrier_hz: float) -> None:
+    """Raise :class:`DataError` when ``recording`` holds fewer than 5 periods of the lowest defect
+    frequency at ``carrier_hz``."""
+    gs = config.gear_set
+    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
+    lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
+    if recording.duration < 5 / lowest:
+        raise DataError(
+            f"{recording.source}: record of {recording.duration:.3g} s holds fewer than 5 periods "
+            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s"
+        )
+
+
 def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisResult:
     if full.carrier_angle is not None and settings.planet1_angle_deg:
         angle = full.carrier_angle - math.radians(settings.planet1_angle_deg)
@@ -76,7 +90,10 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
             "machine currents, and a 'vibration' channel only serves to name the planet"
         )
     recording = Recording(full.source, full.fs, currents, full.carrier_angle)
-    carrier_hz, source = estimate_carrier_hz(recording, config)
+    carrier_hz, _ = estimate_carrier_hz(recording, config)
+    check_length(recording, config, carrier_hz)
+    in_angle, frame, source = to_angle_domain(recording, config, settings, carrier_hz)
+    carrier_hz = frame.carrier_hz
     logger.debug("%s: carrier %.6g Hz from the %s", recording.source, carrier_hz, source)
     at_speed = config_at_speed(config.with_defects(), carrier_hz)
     gs = config.gear_set
@@ -87,7 +104,10 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
     if baseline is None:
         baseline = simulated_recording(at_speed, sim_duration, sim_fs, chans)
-    a = analyse(recording, config, settings, carrier_hz, baseline)
+        angle = None
+    else:
+        angle, _ = carrier_angle(baseline, config, estimate_carrier_hz(baseline, config)[0])
+    a = analyse(in_angle, config, settings, 1.0, frame.record(baseline, angle))
     averages = {}
     if "vibration" in full.channels:
         if full.carrier_angle is not None and planet_turns(full, at_speed) >= MIN_PLANET_TURNS:
@@ -105,7 +125,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     size = interval = planet = crack = None
     if detected:
         size, interval, crack = severity(
-            recording, at_speed, location, a, settings, sim_duration, sim_fs, chans
+            in_angle, at_speed, location, a, settings, sim_duration, sim_fs, chans, frame
         )
         identifiable = location == "planet" and reason.startswith("not identified")
         if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
@@ -125,6 +145,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         thresholds=a["thresholds"],
         carrier_hz=carrier_hz,
         speed_source=source,
+        speed_range_hz=frame.speed_range_hz,
         indicators=a["indicators"],
         settings=settings,
         source=recording.source,

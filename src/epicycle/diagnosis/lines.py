@@ -53,6 +53,7 @@ def line_bins(f: np.ndarray, lines: np.ndarray) -> np.ndarray:
 def noise_floors(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
     """Local noise floor (PSD, units²/Hz) at each line: the *mean* PSD over ±40 bins, the bins in
     ``guard`` left out; with 8 or fewer bins left, the mean of the whole spectrum (DC excluded).
+    ``p`` may hold several spectra along its leading axes (one floor per spectrum and line).
 
     Examples
     --------
@@ -60,20 +61,24 @@ def noise_floors(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndar
     >>> noise_floors(f, np.full(200, 3.0), np.array([100.0]), np.zeros(200, dtype=bool)).tolist()
     [3.0]
     """
-    w = np.where(guard, 0.0, p)
+    p = np.asarray(p)
+    w = np.where(guard, 0.0, p)  # ``p`` may hold several spectra along its leading axes
     c = np.where(guard, 0.0, 1.0)
-    cs_w, cs_c = np.r_[0.0, np.cumsum(w)], np.r_[0.0, np.cumsum(c)]
+    cs_w = np.concatenate([np.zeros((*p.shape[:-1], 1)), np.cumsum(w, axis=-1)], axis=-1)
+    cs_c = np.r_[0.0, np.cumsum(c)]
     idx = line_bins(f, lines)
     lo, hi = np.maximum(idx - FLOOR_BINS, 1), np.minimum(idx + FLOOR_BINS + 1, f.size)
     count = cs_c[hi] - cs_c[lo]
-    return np.where(count > 8, (cs_w[hi] - cs_w[lo]) / np.maximum(count, 1), np.mean(p[1:]))
+    whole = np.mean(p[..., 1:], axis=-1, keepdims=True)
+    return np.where(count > 8, (cs_w[..., hi] - cs_w[..., lo]) / np.maximum(count, 1), whole)
 
 
 def lobe_powers(f: np.ndarray, p: np.ndarray, lines: np.ndarray) -> np.ndarray:
-    """Power in the ±2-bin Hann lobe of each line, units² (leakage-corrected line power)."""
+    """Power in the ±2-bin Hann lobe of each line, units² (leakage-corrected line power); ``p`` may
+    hold several spectra along its leading axes."""
     df = f[1] - f[0]
     idx = line_bins(f, lines)
-    return (p[idx - 2] + p[idx - 1] + p[idx] + p[idx + 1] + p[idx + 2]) * df
+    return (p[..., idx - 2] + p[..., idx - 1] + p[..., idx] + p[..., idx + 1] + p[..., idx + 2]) * df
 
 
 def lobe_noise(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
@@ -93,12 +98,15 @@ def excess_power(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndar
     return float(np.sum(np.clip(lobe_powers(f, p, lines) - noise, 0, None)))
 
 
-def noise_level(x: np.ndarray, fs: float) -> float:
-    """Standard deviation of the white-noise part of a record: √(median PSD / ln 2 × fs/2).
+def noise_level(x: np.ndarray, fs: float, f_max: float | None = None) -> float:
+    """Standard deviation of the white noise whose density matches the record's noise floor below
+    ``f_max`` (default: the whole band): √(median PSD / ln 2 × fs/2).
 
     The median ignores the lines; a periodogram bin of white noise is exponentially distributed,
     so its median is ln 2 times its mean, which the division undoes (without it the level reads
     √ln 2 ≈ 0.83 of σ and the severity interval, which draws its noise at this level, runs narrow).
+    A record low-passed below its Nyquist frequency (an angle-domain record) needs ``f_max``: its
+    empty upper band would pull the median down.
 
     Examples
     --------
@@ -106,8 +114,9 @@ def noise_level(x: np.ndarray, fs: float) -> float:
     >>> abs(noise_level(x, 100.0) / 2.0 - 1.0) < 0.05
     True
     """
-    _f, p = psd(x, fs)
-    return float(math.sqrt(np.median(p[1:]) / math.log(2.0) * fs / 2))
+    f, p = psd(x, fs)
+    band = (f > 0) & (f <= (f_max if f_max is not None else f[-1]))
+    return float(math.sqrt(np.median(p[band]) / math.log(2.0) * fs / 2))
 
 
 def line_families(

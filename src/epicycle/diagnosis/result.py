@@ -48,6 +48,8 @@ class DiagnosisResult(Result):
     carrier_hz: float
     speed_source: str
     location_ratios: dict[str, float] = field(default_factory=dict)
+    # lowest and highest carrier frequency within the record (smoothed over a carrier turn), Hz
+    speed_range_hz: tuple[float, float] | None = None
     # (stiffness loss, 95 % low, high) of the root crack giving the same excess power; a loss at
     # MAX_CRACK_LOSS means no crack explains it
     crack_equivalent: tuple[float, float, float] | None = None
@@ -76,6 +78,7 @@ class DiagnosisResult(Result):
             "location_ratios": dict(self.location_ratios),
             "carrier_hz": self.carrier_hz,
             "speed_source": self.speed_source,
+            "speed_range_hz": list(self.speed_range_hz) if self.speed_range_hz else None,
             "indicators": {ch: dict(table) for ch, table in self.indicators.items()},
             "source": self.source,
             "settings": self.settings.as_dict(),
@@ -108,6 +111,7 @@ class DiagnosisResult(Result):
             thresholds=numbers(data["thresholds"]),
             carrier_hz=to_float(data["carrier_hz"]),
             speed_source=data["speed_source"],
+            speed_range_hz=_floats(data.get("speed_range_hz")),
             location_ratios=numbers(data.get("location_ratios", {})),
             crack_equivalent=crack,  # type: ignore[arg-type]
             indicators={ch: numbers(t) for ch, t in data.get("indicators", {}).items()},
@@ -152,6 +156,16 @@ class DiagnosisResult(Result):
 
     # ------------------------------------------------------------------ reading the result
     @property
+    def speed_text(self) -> str:
+        """``", varying 0.52–0.57 Hz (±4.5 %)"`` when the speed varied by more than 0.5 % within
+        the record, else empty."""
+        if not self.speed_range_hz:
+            return ""
+        lo, hi = self.speed_range_hz
+        half = 0.5 * (hi - lo) / self.carrier_hz
+        return f", varying {lo:.4g}–{hi:.4g} Hz (±{100 * half:.1f} %)" if half > 0.005 else ""
+
+    @property
     def crack_text(self) -> str | None:
         """The equivalent root crack in words (None when there is none)."""
         if self.crack_equivalent is None:
@@ -166,7 +180,7 @@ class DiagnosisResult(Result):
         lines = [f"# Diagnosis of {self.source}", ""]
         verdict = f"**defect detected on the {self.location}**" if self.detected else "**no defect detected**"
         lines += [f"{verdict} at a false-alarm rate of {100 * self.settings.false_alarm_rate:g} %.", ""]
-        lines += [f"Carrier {self.carrier_hz:.5g} Hz ({self.speed_source}).", ""]
+        lines += [f"Carrier {self.carrier_hz:.5g} Hz ({self.speed_source}){self.speed_text}.", ""]
         lines += [
             "| location | statistic T | threshold | T/threshold | own lines: T/threshold |",
             "|---|---|---|---|---|",

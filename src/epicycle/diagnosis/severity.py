@@ -119,13 +119,16 @@ def severity(
     duration: float,
     fs: float,
     chans: Sequence[str],
+    frame,
 ) -> tuple[float | None, tuple[float, float] | None, tuple[float, float, float] | None]:
     """Equivalent spall depth (m) matching the measured excess family power of ``location``, its
     95 % interval, and the equivalent root crack (stiffness loss, low, high; same relative
     interval), or Nones when nothing is to fit.
 
-    The model runs (``duration`` s at ``fs``, channels ``chans``) are analysed with the record's
-    families and speed from ``analysis``. The interval: ``INTERVAL_DRAWS`` copies of the fitted
+    ``recording`` is in the carrier-angle domain of ``frame``
+    (:class:`epicycle.diagnosis.angle.AngleFrame`); the model runs (``duration`` s at ``fs``,
+    channels ``chans``, at the record's mean speed) are brought to the same domain and analysed
+    with the record's families from ``analysis``. The interval: ``INTERVAL_DRAWS`` copies of the fitted
     model's record (the record's length and rate), each channel with fresh white noise of the
     record channel's :func:`epicycle.diagnosis.lines.noise_level` (a white noise's σ).
     The estimate scaling as √(excess power), the 2.5 % and 97.5 % quantiles of
@@ -137,14 +140,14 @@ def severity(
     if measured <= 0:
         return None, None, None
 
-    def excess(rec) -> float:  # the same families and speed as the measurement
-        quick = DiagnosisSettings(realizations=1)
-        return analyse(rec, at_speed, quick, analysis["carrier_hz"], families=analysis["families"])["excess"][
+    def excess(rec) -> float:  # the same families and thresholds as the measurement
+        given = {"thresholds": analysis["thresholds"], "families": analysis["families"]}
+        return analyse(rec, at_speed, settings, analysis["carrier_hz"], **given, indicators=False)["excess"][
             location
         ]
 
     def model_excess(defective: Callable[[float], Any]) -> Callable[[float], float]:
-        return lambda size: excess(simulated_recording(defective(size), duration, fs, chans))
+        return lambda size: excess(frame.record(simulated_recording(defective(size), duration, fs, chans)))
 
     spall = model_excess(lambda d: equivalent_spall(at_speed, location, d))
     depth = fit_size(spall, measured, 0.05 * static_deflection(at_speed), math.inf)
@@ -153,9 +156,13 @@ def severity(
     crack = model_excess(lambda x: equivalent_crack(at_speed, location, x))
     loss = fit_size(crack, measured, 0.1, MAX_CRACK_LOSS)
     rng = np.random.default_rng(settings.seed + 1)
-    noise = {k: noise_level(v, recording.fs) for k, v in recording.channels.items() if k in chans}
-    clean = simulated_recording(
-        equivalent_spall(at_speed, location, depth), recording.duration, recording.fs, chans
+    noise = {
+        k: noise_level(v, recording.fs, frame.max_order) for k, v in recording.channels.items() if k in chans
+    }
+    clean = frame.record(
+        simulated_recording(
+            equivalent_spall(at_speed, location, depth), recording.duration / frame.carrier_hz, fs, chans
+        )
     )
     spread = [
         max(
