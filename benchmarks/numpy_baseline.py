@@ -120,6 +120,8 @@ def parameters(cfg) -> dict:
         raise NotImplementedError("baseline: linear contact only")
     if motor.kind == "torque" and motor.torque_file is not None:
         raise NotImplementedError("baseline: constant input torque only")
+    if ctrl.set_point_file is not None:
+        raise NotImplementedError("baseline: constant speed set point only")
     geo = _geometry(gs)
     n = gs.n_planets
     zs, zp, zr = gs.sun_teeth, gs.planet_teeth, gs.ring_teeth

@@ -119,7 +119,7 @@ class Config(Section):
         if self.nominal_input_speed is None and self.model.mesh_phase == "time":
             raise ValueError(
                 "model.mesh_phase = 'time' needs a speed: model.nominal_input_speed or an enabled "
-                "controller's set_point"
+                "controller's set_point (with a set_point_file: model.nominal_input_speed)"
             )
         return self
 
@@ -246,8 +246,9 @@ def _load_dict(text: str, source: str, base_dir: Path | None, depth: int = 0) ->
             raise ConfigError(f"{source}: extends = {parent!r}: unknown preset; available: {known}")
         data = _deep_merge(_load_dict(_preset_text(parent), parent, None, depth + 1), data)
     if base_dir is not None:  # data files named in a config resolve against its folder
-        motor = data.get("motor")
+        motor, controller = data.get("motor"), data.get("controller")
         targets = [(motor, "torque_file")] if isinstance(motor, dict) else []
+        targets += [(controller, "set_point_file")] if isinstance(controller, dict) else []
         targets += [(d, "file") for d in data.get("defects", []) if isinstance(d, dict)]
         for table, key in targets:
             if isinstance(table.get(key), str) and not Path(table[key]).is_absolute():

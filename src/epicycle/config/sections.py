@@ -190,6 +190,11 @@ class ControllerConfig(Section):
 
     enabled: bool = False
     set_point: float = Field(default=0.0, description="input-member speed set point, rad/s")
+    set_point_file: str | None = Field(
+        default=None,
+        description="a set-point profile instead of set_point: CSV/Parquet with columns time (s) "
+        "and set_point (input-member speed, rad/s)",
+    )
     kp: NonNegative = Field(default=0.0, description="V/(rad/s)")
     ki: NonNegative = Field(default=0.0, description="V/rad")
     voltage_min: float | None = Field(default=None, description="V; none = unlimited")
@@ -199,7 +204,15 @@ class ControllerConfig(Section):
     )
 
     @model_validator(mode="after")
-    def _limits(self) -> ControllerConfig:
+    def _check(self) -> ControllerConfig:
+        if self.set_point_file is not None:
+            if self.set_point != 0.0:
+                raise ValueError(
+                    "give either controller.set_point or controller.set_point_file, not both "
+                    f"(set_point = {self.set_point}; set it to 0 to follow the file)"
+                )
+            if not self.enabled:
+                raise ValueError("controller.set_point_file needs controller.enabled = true")
         if (
             self.voltage_min is not None
             and self.voltage_max is not None

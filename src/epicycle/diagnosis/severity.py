@@ -34,6 +34,7 @@ def config_at_speed(config, carrier_hz: float):
     sets: dict[str, Any] = {"model.nominal_input_speed": w_in, "solver.initial_state": "operating_point"}
     if config.controller.enabled:
         sets["controller.set_point"] = w_in
+        sets["controller.set_point_file"] = None  # constant speed: no set-point profile
     else:
         op = operating_point(config, build_model(config))
         scale = w_in / op.input_speed

@@ -23,8 +23,9 @@ The right-hand side :func:`evaluate` is assembled from three compiled parts — 
 (:func:`epicycle.dynamics.ledger.ledger_rates`) — and is used both by the C callback handed to the
 solver and by the per-sample channel computation, so the two can never disagree.
 
-numba caches each compiled function against its own source file: after editing a part, also touch
-this file (or delete ``__pycache__``) so that the cached right-hand side is rebuilt.
+numba caches each compiled function against the *content* (a hash) of its own source file, so
+touching a file does not rebuild anything: after editing a part, change this file too (raise
+``PARTS_REVISION``), or delete ``__pycache__``, so that the cached right-hand side is rebuilt.
 """
 
 from __future__ import annotations
@@ -69,6 +70,11 @@ from epicycle.dynamics.ledger import ledger_rates
 from epicycle.dynamics.machines import machine_rates
 from epicycle.dynamics.meshes import planet_meshes
 from epicycle.gears.stiffness import TWO_PI
+
+#: Raised whenever a part inlined here changes (meshes, machines, ledger, gears/*): numba's cache
+#: key is this file's content, and an unchanged file would keep serving the old compiled parts.
+#: 2: the speed controller follows a set-point series.
+PARTS_REVISION = 2
 
 
 @njit(cache=True)

@@ -14,8 +14,10 @@ State vector (N planets; physics-notes §2, relative coordinates)::
     energy ledger                 ``LEDGER`` integrals, J
 
 Parameter vector: the scalars named in ``PARAMETERS`` (header), then per-planet tables (sun and
-ring mesh phases, planet positions), the defect table, tabulated profiles and the input-torque
-series, at the offsets the header stores.
+ring mesh phases, planet positions), the defect table, tabulated profiles and the input series
+(``n_series`` times, then as many values, at ``offset_series``: the input torque of a
+``MOTOR_SERIES`` drive, or the speed controller's set point of a DC drive; ``n_series = 0``: none),
+at the offsets the header stores.
 
 Examples
 --------

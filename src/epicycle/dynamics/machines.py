@@ -8,7 +8,8 @@ The dynamic equations are part of the compiled right-hand side (:mod:`epicycle.d
 * DC generator into a resistive load (eqs. 11–12): ``L_g·di_g/dt = K_bg·ω_out − (R_g + R_L)·i_g``,
   with its reaction torque ``K_bg·i_g`` on the output shaft (the paper's eq. 7 omits it);
 * PI speed control of the input member with clamping limits and back-calculation anti-windup:
-  ``V_cmd = K_p·(ω_ref − ω_in) + I``, ``V = clip(V_cmd)``, ``dI/dt = K_i·(ω_ref − ω_in) + K_aw·(V − V_cmd)``.
+  ``V_cmd = K_p·(ω_ref − ω_in) + I``, ``V = clip(V_cmd)``, ``dI/dt = K_i·(ω_ref − ω_in) + K_aw·(V − V_cmd)``;
+  ``ω_ref`` constant or a set-point series ``ω_ref(t)`` (linear between samples, held outside).
 
 :func:`machine_rates` is their compiled part, called by the kernel (:mod:`epicycle.dynamics.kernel`);
 :func:`operating_point` computes the steady state they reach with the mean mesh stiffness and no
@@ -74,7 +75,7 @@ def machine_rates(p, t: float, w_in: float, w_out: float, ia: float, integ: floa
     p : ndarray
         Parameter vector (:mod:`epicycle.dynamics.layout`).
     t : float
-        Time, s (a prescribed torque series).
+        Time, s (a prescribed torque or set-point series).
     w_in, w_out : float
         Input and output member speeds, rad/s.
     ia, integ, ig : float
@@ -95,7 +96,10 @@ def machine_rates(p, t: float, w_in: float, w_out: float, ia: float, integ: floa
     d_integ = 0.0
     if kind == MOTOR_DC:
         if p[P_CTRL_ON] > 0.5:
-            err = p[P_WREF] - w_in
+            w_ref = p[P_WREF]
+            if p[P_NSERIES] > 0.5:  # a DC drive's series is its set point
+                w_ref = time_table(p, int(p[P_OFF_SERIES]), int(p[P_NSERIES]), t)[0]
+            err = w_ref - w_in
             v_cmd = p[P_KP] * err + integ
             volts = min(max(v_cmd, p[P_VMIN]), p[P_VMAX])
             d_integ = p[P_KI] * err + p[P_KAW] * (volts - v_cmd)
@@ -144,7 +148,8 @@ class OperatingPoint:
 def operating_point(config, model) -> OperatingPoint:
     """Steady state of the drive train (no mesh dynamics): speeds, torques, currents, voltage.
 
-    The input speed follows from the controller set point, or from the torque balance
+    The input speed follows from the controller set point (the first value of a set-point
+    series), or from the torque balance
     ``T_drive(ω_in) − B_in·ω_in = g·(c·g·ω_in + T_L + B_out·g·ω_in)``, ``g = ω_out/ω_in`` and
     ``c = K_bg²/(R_g + R_L)`` when the generator's reaction torque acts.
 
@@ -162,7 +167,8 @@ def operating_point(config, model) -> OperatingPoint:
     b_out = gen.friction if gen.enabled else 0.0
 
     if motor.kind == "dc_motor" and ctrl.enabled:
-        w_in = ctrl.set_point
+        series = model.set_point_series
+        w_in = ctrl.set_point if series is None else float(series[1][0])
     else:
         if motor.kind == "dc_motor":
             a = motor.torque_constant * motor.voltage / motor.resistance

@@ -63,7 +63,8 @@ class Model:
     ring_free, drive_carrier : bool
         The ring is torsionally supported; the carrier is the input member.
     mesh_frequency_nominal : float
-        Mesh frequency at the nominal input speed, Hz (0 if none is defined).
+        Mesh frequency at the nominal input speed, Hz (0 if none is defined; with a set-point
+        series and no nominal speed, at its highest set point).
     masses : tuple of float
         Translational masses m_c, m_s, m_p, m_r, kg (m_r = 1 for a fixed ring).
     mesh_stiffness, mesh_damping : tuple of float
@@ -72,6 +73,8 @@ class Model:
         Torsional stiffness (N·m/rad) and damping (N·m·s/rad) of the ring support.
     torque_series : tuple of ndarray or None
         The prescribed input torque (time, torque), when the configuration names one.
+    set_point_series : tuple of ndarray or None
+        The speed controller's set-point profile (time, input-member speed in rad/s), when given.
     """
 
     params: np.ndarray
@@ -85,6 +88,7 @@ class Model:
     mesh_damping: tuple[float, float]
     ring_support: tuple[float, float]
     torque_series: tuple[np.ndarray, np.ndarray] | None = None
+    set_point_series: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def n_state(self) -> int:
@@ -258,8 +262,9 @@ def build_model(config: Config, inputs: ModelInputs | None = None) -> Model:
     ----------
     config : Config
     inputs : ModelInputs, optional
-        The data files the configuration names (an input-torque series, measured profiles), read
-        beforehand with :func:`epicycle.io.read_model_inputs`. Needed only when it names any.
+        The data files the configuration names (an input-torque or set-point series, measured
+        profiles), read beforehand with :func:`epicycle.io.read_model_inputs`, or series given in
+        memory (they replace the constant torque or set point). Needed only when there are any.
 
     Raises
     ------
@@ -274,17 +279,21 @@ def build_model(config: Config, inputs: ModelInputs | None = None) -> Model:
     drive_carrier = config.model.drive == "carrier"
     masses = _masses(config, g)
     damping = _mesh_damping(config, masses)
+    set_points = inputs.set_point_series  # checked: only with an enabled controller
     w_in = config.nominal_input_speed
+    if w_in is None and set_points is not None:  # max_step (an eighth of a mesh period) holds
+        w_in = float(set_points[1].max())
     w_c = None if w_in is None else (w_in if drive_carrier else w_in / g.ratio)
     f_mesh = 0.0 if w_c is None else gs.ring_teeth * w_c / (2 * math.pi)
-    series = inputs.torque_series if motor.kind == "torque" else None
+    # one input series, at offset_series: the torque of a series drive, or the controller's set point
+    series = inputs.torque_series if motor.kind == "torque" else set_points
     if motor.kind == "dc_motor":
         kind = MOTOR_DC
     else:
         kind = MOTOR_SERIES if series is not None else MOTOR_TORQUE
     gam_s, gam_r = mesh_phases(gs, in_phase=config.mesh.phasing == "in_phase")
 
-    # variable part: per-planet tables, the defect table, its profiles, the torque series
+    # variable part: per-planet tables, the defect table, its profiles, the input series
     off_gs = P_HEADER
     off_def = off_gs + 3 * n
     off_tables = off_def + DEFECT_WIDTH * len(config.defects)
@@ -315,17 +324,23 @@ def build_model(config: Config, inputs: ModelInputs | None = None) -> Model:
         mesh_stiffness=(config.mesh.sun_stiffness, config.mesh.ring_stiffness),
         mesh_damping=damping,
         ring_support=(gs.ring_support_stiffness, gs.ring_support_damping),
-        torque_series=series,
+        torque_series=series if motor.kind == "torque" else None,
+        set_point_series=set_points,
     )
 
 
 def without_excitation(config: Config) -> Config:
-    """The configuration without its defects and without a prescribed torque series: what the
-    linear matrices and the mean operating quantities depend on (no data file is needed to build it).
+    """The configuration without its defects and without a prescribed torque or set-point series:
+    what the linear matrices depend on (no data file is needed to build it).
     """
-    if not config.defects and config.motor.torque_file is None:
+    ctrl = config.controller
+    if not config.defects and config.motor.torque_file is None and ctrl.set_point_file is None:
         return config
-    return config.replace(defects=(), motor=config.motor.model_dump() | {"torque_file": None})
+    return config.replace(
+        defects=(),
+        motor=config.motor.model_dump() | {"torque_file": None},
+        controller=ctrl.model_dump() | {"set_point_file": None},
+    )
 
 
 def mesh_rows(n: int, cs: float, cr: float, ring_free: bool) -> tuple[np.ndarray, np.ndarray]:
