@@ -20,12 +20,12 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from epicycle import ConfigError, DataError, load_config, load_preset, simulate
+from epicycle import ConfigError, DataError, ModelInputs, load_config, load_preset, simulate
 from epicycle.cli.app import main
 from epicycle.config import config_from_toml
 from epicycle.dynamics.model import build_model, linear_matrices
 from epicycle.gears.geometry import derive_geometry
-from epicycle.io import ModelInputs, read_model_inputs
+from epicycle.io import read_model_inputs
 
 W0 = 19.94  # the paper preset's set point, rad/s of the sun
 FS = 1000.0
@@ -215,3 +215,14 @@ def test_severity_model_at_the_record_speed_drops_the_profile(tmp_path):
     at = config_at_speed(cfg, 0.5)
     assert at.controller.set_point_file is None
     assert at.controller.set_point == pytest.approx(2 * math.pi * 0.5 * (1 + 87 / 18))
+
+
+def test_cli_names_the_bad_cell_in_one_line(tmp_path, capsys):
+    (tmp_path / "speed.csv").write_text("time,set_point\n0,19\n1,20\n0.5,21\n", "utf-8")
+    source = tmp_path / "rig.toml"
+    source.write_text('extends = "paper"\n[controller]\nset_point = 0.0\nset_point_file = "speed.csv"\n')
+    assert main(["simulate", str(source), "--duration", "0.01", "--fs", "1000"]) == 2
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error:")]
+    assert lines == [
+        f"error: {tmp_path.resolve() / 'speed.csv'}: column 'time', row 3: time must increase strictly"
+    ]

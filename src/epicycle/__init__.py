@@ -4,7 +4,8 @@ The public API (everything a user needs, importable from here):
 
 * configuration: :func:`load_preset`, :func:`load_config`, :class:`Config` and the defects
   :class:`Spall`, :class:`Crack`, :class:`ChippedTooth`, :class:`SinusoidalError`, :class:`Profile`;
-* simulation: :func:`simulate` → :class:`SimulationResult`; :func:`modes` → modal analysis;
+* simulation: :func:`simulate` → :class:`SimulationResult` (:class:`ModelInputs`: a torque or
+  set-point series given in memory); :func:`modes` → modal analysis;
   :func:`kinematics` → ratios, speeds and characteristic frequencies;
 * records and diagnosis: :func:`read_recording`, :func:`diagnose` (:class:`DiagnosisSettings`),
   :func:`detectability`;
@@ -45,6 +46,7 @@ from epicycle.version import __version__
 _LAZY = {
     "simulate": "epicycle.dynamics.simulation",
     "SimulationResult": "epicycle.dynamics.result",
+    "ModelInputs": "epicycle.io",
     "modes": "epicycle.dynamics.modal",
     "read_recording": "epicycle.io",
     "Recording": "epicycle.io",

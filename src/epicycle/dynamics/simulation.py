@@ -256,11 +256,13 @@ def simulate(
         ``previous.final_state``, the state one sample period after its last sample, to continue a
         run: its first sample
         is then the one after the previous run's last; time, and what is prescribed in time (a
-        torque series, a time-based mesh phase), restart from 0); layout in
+        torque or set-point series, a time-based mesh phase), restart from 0); layout in
         :mod:`epicycle.dynamics.layout`.
     inputs : ModelInputs, optional
         The data files the configuration names, already read (default: read them now with
-        :func:`epicycle.io.read_model_inputs`, before the model is built).
+        :func:`epicycle.io.read_model_inputs`, before the model is built), or an input series given
+        in memory, e.g. ``ModelInputs(set_point_series=(t, w))``: a measured speed profile the
+        controller follows instead of ``controller.set_point``.
 
     Returns
     -------
