@@ -8,6 +8,7 @@ interrupted write never leaves a half-written file behind.
 
 from __future__ import annotations
 
+import math
 import os
 import secrets
 from collections.abc import Callable
@@ -348,6 +349,73 @@ def _numeric(path: Path, name: str, raw: np.ndarray, kind: str = "channel") -> n
     return values
 
 
+def _resolution(raw: np.ndarray, t: np.ndarray, step: float) -> tuple[float, str]:
+    """The rounding step of a column's values and its cause: a float narrower than float64; else
+    float32 values, or fixed decimals, if fine enough for ``step`` (≤ step/12); else float64."""
+    top = float(np.max(np.abs(t)))
+    dtype = np.asarray(raw).dtype
+    if dtype.kind == "f" and dtype.itemsize < 8:
+        return float(np.spacing(dtype.type(top))), str(dtype)
+    fine = abs(step) / 12
+    q32 = float(np.spacing(np.float32(top)))
+    if q32 <= fine and np.all(np.abs(t - t.astype(np.float32)) <= q32 / 8):
+        return q32, "float32 values"
+    for d in range(max(0, math.ceil(-math.log10(fine))) if fine > 0 else 13, 13):
+        scaled = t * 10.0**d
+        if np.all(np.abs(scaled - np.rint(scaled)) <= 1e-3):
+            return max(10.0**-d, float(np.spacing(top))), f"{d} decimals"
+    return float(np.spacing(top)), "float64"
+
+
+def _sample_rate(path: Path, name: str, raw: np.ndarray) -> float:
+    """(rows − 1)/span of a time column whose steps are positive and uniform within 0.1 % plus three
+    rounding steps of its values (float32 time rounds to 3.8 µs at 60 s: 4 % of a 100 µs step)."""
+    t = _numeric(path, name, raw)
+    if t.size < 2:
+        raise DataError(f"{path}: channel {name!r}: at least 2 rows are needed to find the sample rate")
+    steps = np.diff(t)
+    dt = float(np.median(steps))
+    tol = 1e-3 * abs(dt)
+    if np.any(steps <= 0) or np.any(np.abs(steps - dt) > tol):
+        quantum, what = _resolution(raw, t, dt)
+        if 3 * quantum > 0.25 * abs(dt):
+            msg = f"its values ({what}) resolve {quantum:.3g} s, too coarse for a step of {dt:.3g} s"
+            raise DataError(f"{path}: channel {name!r}: {msg}: give the sample rate (fs)")
+        tol += 3 * quantum
+    if np.any(steps <= 0):
+        row = int(np.flatnonzero(steps <= 0)[0]) + 2
+        raise DataError(f"{path}: channel {name!r}, row {row}: time does not increase")
+    jitter = np.abs(steps - dt) > tol
+    if np.any(jitter):
+        row = int(np.flatnonzero(jitter)[0]) + 2
+        raise DataError(
+            f"{path}: channel {name!r}, row {row}: non-uniform sampling "
+            f"(step {steps[row - 2]:.6g} s against {dt:.6g} s); resample first"
+        )
+    return (t.size - 1) / float(t[-1] - t[0])
+
+
+def _carrier_angle(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
+    """A carrier angle, rad, unwrapped if it wraps (steps beyond ±π: a 0…2π or −π…π sawtooth, as
+    from a tacho) and checked to increase (a record turning backwards, a step back: refused)."""
+    a = _numeric(path, name, raw)
+    if a.size > 1 and np.any(np.abs(np.diff(a)) > np.pi):
+        a = np.unwrap(a, period=2 * np.pi)
+    if a.size > 1 and a[-1] < a[0]:
+        raise DataError(
+            f"{path}: channel {name!r}: the carrier angle decreases over the record ({a[0]:.6g} to "
+            f"{a[-1]:.6g} rad): it turns backwards (negate the channel if its sign is the opposite)"
+        )
+    steps = np.diff(a)
+    quantum = _resolution(raw, a, float(np.median(steps)))[0] if steps.size else 0.0
+    back = steps < -2 * quantum  # rounding of the values aside
+    if np.any(back):
+        i = int(np.flatnonzero(back)[0])
+        msg = f"the carrier angle decreases (step {steps[i]:.4g} rad); it must increase"
+        raise DataError(f"{path}: channel {name!r}, row {i + 2}: {msg} (rad, unwrapped with period 2π)")
+    return a
+
+
 def read_recording(
     path: str | Path,
     channels: list[str] | None = None,
@@ -371,7 +439,8 @@ def read_recording(
     fs : float, optional
         Sample rate, Hz, when the file has no time column.
     angle_column : str, optional
-        Carrier angle channel, rad (e.g. ``carrier_angle`` of a simulation result).
+        Carrier angle channel, rad (e.g. ``carrier_angle`` of a simulation result); a wrapped one
+        (0…2π) is unwrapped; it must increase.
     tacho_column : str, optional
         Tacho pulse channel: rising edges through the mid level, ``pulses_per_revolution`` per
         carrier revolution, turned into a carrier angle by linear interpolation between pulses.
@@ -403,20 +472,7 @@ def read_recording(
     n_rows = n.pop()
     if fs is None:
         if time_column and time_column in cols:
-            t = _numeric(path, time_column, cols[time_column])
-            steps = np.diff(t)
-            if np.any(steps <= 0):
-                row = int(np.flatnonzero(steps <= 0)[0]) + 2
-                raise DataError(f"{path}: channel {time_column!r}, row {row}: time does not increase")
-            dt = float(np.median(steps))
-            jitter = np.abs(steps - dt) > 1e-3 * dt
-            if np.any(jitter):
-                row = int(np.flatnonzero(jitter)[0]) + 2
-                raise DataError(
-                    f"{path}: channel {time_column!r}, row {row}: non-uniform sampling "
-                    f"(step {steps[row - 2]:.6g} s against {dt:.6g} s); resample first"
-                )
-            fs = 1.0 / dt
+            fs = _sample_rate(path, time_column, cols[time_column])
         elif "__wf_increment__" in cols:
             fs = 1.0 / float(cols["__wf_increment__"][0])
         else:
@@ -425,7 +481,7 @@ def read_recording(
         raise DataError(f"{path}: sample rate must be positive (got {fs})")
     angle = None
     if angle_column:
-        angle = _numeric(path, angle_column, cols[angle_column])
+        angle = _carrier_angle(path, angle_column, cols[angle_column])
     elif tacho_column:
         pulse = _numeric(path, tacho_column, cols[tacho_column])
         level = 0.5 * (pulse.min() + pulse.max())

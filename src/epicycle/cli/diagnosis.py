@@ -46,12 +46,14 @@ def diagnose_cmd(
 ) -> None:
     """Detect, locate and size a gear defect from machine currents."""
     from epicycle.diagnosis import DiagnosisSettings, diagnose
-    from epicycle.errors import ConfigError
+    from epicycle.errors import ConfigError, DataError
     from epicycle.io import atomic_write, read_recording
     from epicycle.plotting import save_figure
 
     if not 0 < far < 0.5:
         raise ConfigError(f"--far must lie in (0, 0.5) (got {far})")
+    if config is None and preset is None:
+        raise ConfigError("diagnose needs the gearbox's configuration: give --config FILE or --preset NAME")
     cfg = load(config, preset, set_)
     writable(out_path, png)
     names = [c.strip() for c in channels.split(",") if c.strip()] or None
@@ -62,6 +64,9 @@ def diagnose_cmd(
     base = read_recording(baseline, **kw) if baseline is not None else None
     settings = DiagnosisSettings(false_alarm_rate=far, planet1_angle_deg=planet1_angle)
     res = diagnose(rec, cfg, baseline=base, settings=settings)
+    if res.status == "not applicable":
+        name = cfg.name or str(config or preset)
+        raise DataError(f"{signal_file}: {res.not_applicable_reason}; this record does not fit config {name}")
     if out_path is not None:
         atomic_write(out_path, lambda tmp: tmp.write_text(res.to_markdown(), "utf-8"))
     if png is not None:

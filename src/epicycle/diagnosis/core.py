@@ -9,6 +9,7 @@ import warnings
 import numpy as np
 
 from epicycle.diagnosis.analysis import analyse
+from epicycle.diagnosis.applicability import check_channels, misfits
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
 from epicycle.diagnosis.planets import (
     MIN_PLANET_TURNS,
@@ -53,12 +54,16 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
     Returns
     -------
     DiagnosisResult
+        With ``status = "not applicable"`` and the reasons in ``not_applicable_reason`` when the
+        record does not fit ``config`` (:mod:`epicycle.diagnosis.applicability`: sample rate,
+        speed, mesh line, current levels); nothing is diagnosed then.
 
     Raises
     ------
     DataError
-        Without a current channel, with only constant channels, a record too short for the
-        lowest defect frequency, or no way to find the speed.
+        Without a current channel, with a channel that is not one of the model's currents, with
+        only constant channels, a record too short for the lowest defect frequency, or no way to
+        find the speed.
     """
     with warnings.catch_warnings():  # derived configurations repeat the warnings already shown
         warnings.simplefilter("ignore", GeometryWarning)
@@ -76,7 +81,13 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
             "machine currents, and a 'vibration' channel only serves to name the planet"
         )
     recording = Recording(full.source, full.fs, currents, full.carrier_angle)
-    carrier_hz, source = estimate_carrier_hz(recording, config)
+    check_channels(recording)
+    carrier_hz, source, misfit = math.nan, "record (not estimated)", misfits(recording, config, settings)
+    if not misfit:
+        carrier_hz, source = estimate_carrier_hz(recording, config)
+        misfit = misfits(recording, config, settings, carrier_hz, source)
+    if misfit:
+        return DiagnosisResult.not_applicable(recording.source, misfit, carrier_hz, source, settings)
     logger.debug("%s: carrier %.6g Hz from the %s", recording.source, carrier_hz, source)
     at_speed = config_at_speed(config.with_defects(), carrier_hz)
     gs = config.gear_set

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -14,6 +15,9 @@ from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.severity import MAX_CRACK_LOSS
 from epicycle.plotting import new_figure
 from epicycle.results import Result, to_float
+
+DIAGNOSED = "diagnosed"
+NOT_APPLICABLE = "not applicable"
 
 
 def _optional_float(value: Any) -> float | None:
@@ -30,8 +34,10 @@ class DiagnosisResult(Result):
 
     ``spectrum`` holds each analysed current's band-limited (frequency Hz, PSD) arrays and
     ``planet_averages`` each planet's windowed vibration average over one turn (with a ring
-    transducer). Results compare by their data: ``a.to_json() == b.to_json()`` (``==`` is
-    identity, as the fields hold arrays).
+    transducer). ``status`` is ``"diagnosed"``, or ``"not applicable"`` when the record does not
+    fit the configuration (``not_applicable_reason`` says why; nothing is detected, located or
+    sized then, and the statistics are empty). Results compare by their data:
+    ``a.to_json() == b.to_json()`` (``==`` is identity, as the fields hold arrays).
     """
 
     kind: ClassVar[str] = "diagnosis"
@@ -57,11 +63,44 @@ class DiagnosisResult(Result):
     families: dict[str, list[float]] = field(default_factory=dict)
     spectrum: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
     planet_averages: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
+    status: str = DIAGNOSED
+    not_applicable_reason: str = ""
+
+    @classmethod
+    def not_applicable(
+        cls,
+        source: str,
+        reasons: list[str],
+        carrier_hz: float,
+        speed_source: str,
+        settings: DiagnosisSettings,
+    ) -> DiagnosisResult:
+        """The result for a record that does not fit its configuration (``reasons``)."""
+        reason = "; ".join(reasons)
+        return cls(
+            detected=False,
+            location=None,
+            planet=None,
+            planet_reason=f"not applicable: {reason}",
+            severity=None,
+            severity_interval=None,
+            severity_kind="",
+            statistics={},
+            thresholds={},
+            carrier_hz=carrier_hz,
+            speed_source=speed_source,
+            settings=settings,
+            source=source,
+            status=NOT_APPLICABLE,
+            not_applicable_reason=reason,
+        )
 
     # ------------------------------------------------------------------ the Result protocol
     def as_dict(self) -> dict[str, Any]:
         """Every field as plain data (arrays as lists; NaN stays NaN until :meth:`to_json`)."""
         return {
+            "status": self.status,
+            "not_applicable_reason": self.not_applicable_reason,
             "detected": self.detected,
             "location": self.location,
             "planet": self.planet,
@@ -121,6 +160,8 @@ class DiagnosisResult(Result):
             planet_averages={
                 int(n): np.asarray(a, dtype=float) for n, a in data.get("planet_averages", {}).items()
             },
+            status=data.get("status", DIAGNOSED),
+            not_applicable_reason=data.get("not_applicable_reason", ""),
         )
 
     def plot(self):
@@ -146,6 +187,11 @@ class DiagnosisResult(Result):
         if self.spectrum:
             axes[len(self.spectrum) - 1, 0].set_xlabel("frequency (Hz)")
         verdict = f"defect on the {self.location}" if self.detected else "no defect detected"
+        if self.status == NOT_APPLICABLE:
+            verdict = "not applicable"
+            text = textwrap.fill(f"not diagnosed: {self.not_applicable_reason}", 90)
+            axes[0, 0].text(0.5, 0.5, text, ha="center", va="center", transform=axes[0, 0].transAxes)
+            axes[0, 0].set_axis_off()
         fig.suptitle(f"{self.source}: {verdict}", fontsize=10)
         fig.tight_layout()
         return fig
@@ -164,6 +210,10 @@ class DiagnosisResult(Result):
     def to_markdown(self) -> str:
         """A short report: the decision, the statistics per location, planet, severity, indicators."""
         lines = [f"# Diagnosis of {self.source}", ""]
+        if self.status == NOT_APPLICABLE:
+            lines += [f"**not applicable**: {self.not_applicable_reason}.", ""]
+            lines.append("The record does not fit the configuration, so nothing was diagnosed.")
+            return "\n".join(lines) + "\n"
         verdict = f"**defect detected on the {self.location}**" if self.detected else "**no defect detected**"
         lines += [f"{verdict} at a false-alarm rate of {100 * self.settings.false_alarm_rate:g} %.", ""]
         lines += [f"Carrier {self.carrier_hz:.5g} Hz ({self.speed_source}).", ""]

@@ -13,7 +13,8 @@ from epicycle.signal import psd
 def estimate_carrier_hz(recording, config) -> tuple[float, str]:
     """Carrier frequency (Hz) of ``recording`` and how it was found.
 
-    From the carrier angle when the record has one (mean slope over the record); else from the
+    From the carrier angle when the record has one (its least-squares slope over the record: end
+    points alone carry the angle's noise and glitches); else from the
     strongest line of the summed current spectra within ±20 % of the nominal mesh line that reaches
     the rotational response (the lowest mesh harmonic ``l`` with ``l·Z_s ≡ 0 mod N``), refined by a
     parabola through the log powers of its bin and the two neighbours.
@@ -29,7 +30,8 @@ def estimate_carrier_hz(recording, config) -> tuple[float, str]:
 
     if recording.carrier_angle is not None:
         a = recording.carrier_angle
-        return float((a[-1] - a[0]) / (2 * math.pi) / ((a.size - 1) / recording.fs)), "carrier angle"
+        slope = np.polyfit(np.arange(a.size) / recording.fs, a, 1)[0]  # rad/s, least squares
+        return float(slope / (2 * math.pi)), "carrier angle"
     if config.nominal_input_speed is None:
         raise DataError(
             f"{recording.source}: no carrier angle and no nominal speed in the configuration "

@@ -101,7 +101,9 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_record(task: dict[str, Any]) -> dict[str, Any]:
-    """Diagnose one measured record and write its row (a fleet-diagnosis task)."""
+    """Diagnose one measured record and write its row (a fleet-diagnosis task). A record that does
+    not fit its configuration is an ``ok`` row with ``diagnosis_status = "not applicable"`` and the
+    reason, and no diagnosis columns (``detected`` … null)."""
     from epicycle.diagnosis.core import DiagnosisSettings, diagnose
     from epicycle.io import read_recording
 
@@ -113,6 +115,10 @@ def run_record(task: dict[str, Any]) -> dict[str, Any]:
             false_alarm_rate=task["far"], planet1_angle_deg=task["planet1_angle_deg"]
         )
         res = diagnose(rec, cfg, baseline=base, settings=settings)
+        row.update(diagnosis_status=res.status, carrier_hz=res.carrier_hz)
+        if res.status != "diagnosed":  # a record that does not fit its configuration
+            row.update(reason=res.not_applicable_reason)
+            return
         interval, crack = res.severity_interval, res.crack_equivalent
         row.update(
             detected=res.detected,

@@ -1,0 +1,272 @@
+"""Whether a record fits its configuration: checked before the diagnosis, which refuses a record
+that does not (``status = "not applicable"``) instead of reporting a defect the model never made.
+
+The checks, each with its tolerance (module constants):
+
+1. **Sample rate.** The record's Nyquist frequency covers the analysis band with margin: ``fs ≥
+   2.5 × f_top``, ``f_top = (max(mesh_harmonics, l) + 0.6)·f_m`` at the record's speed (the band
+   :func:`~epicycle.diagnosis.analysis.analyse` keeps, or the mesh harmonic ``l`` the speed is read
+   from if higher). Before the speed is known (no carrier angle), a rate that would fail even at
+   0.75 × the nominal speed (the slowest plausible) is refused at once.
+2. **Speed.** The carrier turns forwards and within ±25 % of the configuration's nominal speed
+   (when it has one).
+3. **Mesh line.** The mesh harmonic ``l·f_m`` that reaches the shafts (``l·Z_s ≡ 0 mod N``) stands
+   in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins,
+   widened by the speed's own variation over the record when a carrier angle shows one) at least
+   15 dB over the median spectrum around it. A noise spectrum's largest bin among the few hundred
+   of the ±20 % search band reaches about 10 dB; the mesh line of the records the tests use stands
+   46–62 dB high. When the speed comes from a carrier angle, this places the line; when it was
+   read from the line itself, it says whether there was a line at all.
+4. **Current levels.** A channel that varies must be a current the configured model carries (a
+   prescribed-torque motor has none), and its mean magnitude lies within ×1/3…×3 of the
+   operating point's current at the record's speed
+   (:func:`epicycle.dynamics.machines.operating_point` of the model driven at that speed). A
+   record of the AC part only (``|mean| < std``: the mean removed, or a sensor that is not a current)
+   has no level to compare: it is refused only when its RMS exceeds 3 × that current (no machine's
+   ripple exceeds its current); nothing else about its level is checked.
+
+The checks return reasons, one short phrase each, empty when the record fits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from epicycle.diagnosis.settings import DiagnosisSettings
+from epicycle.errors import DataError
+from epicycle.signal import psd
+
+__all__ = [
+    "MODEL_CURRENTS",
+    "check_channels",
+    "current_level_misfits",
+    "mesh_line_misfit",
+    "misfits",
+    "sample_rate_misfit",
+    "speed_misfit",
+]
+
+#: The channels the diagnosis compares with the model (a ``vibration`` channel only names the planet).
+MODEL_CURRENTS = ("motor_current", "generator_current")
+RATE_MARGIN = 2.5  # fs ≥ 2.5 × the top of the analysis band
+SPEED_RANGE = 0.25  # the carrier within ±25 % of the nominal speed
+LINE_TOLERANCE = 0.01  # the mesh line within ±1 % of where the kinematics put it
+LINE_BINS = 3  # ... and at least ±3 bins
+LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum around it
+SEARCH_BAND = 0.20  # the speed estimate's search band about the nominal mesh line
+LEVEL_FACTOR = 3.0  # mean current within ×1/3 … ×3 of the operating point's
+
+
+def check_channels(recording) -> None:
+    """Raise :class:`DataError` unless every channel of ``recording`` is one of the model's
+    currents (:data:`MODEL_CURRENTS`): the diagnosis compares each with the healthy model's."""
+    for name in recording.channels:
+        if name not in MODEL_CURRENTS:
+            raise DataError(
+                f"{recording.source}: channel {name!r} is not a current of the model (the diagnosis "
+                f"compares the currents with the model's {', '.join(MODEL_CURRENTS)}; a "
+                "'vibration' channel names the planet); select or rename the current channels",
+                parameter="channels",
+            )
+
+
+def _mesh_harmonic(config) -> int:
+    from epicycle.gears.kinematics import rotational_harmonics
+
+    gs = config.gear_set
+    return (rotational_harmonics(gs.sun_teeth, gs.n_planets, 6) or [1])[0]
+
+
+def _nominal_carrier_hz(config) -> float | None:
+    from epicycle.dynamics.nominal import report
+
+    return report(config).frequencies_hz.get("carrier")
+
+
+def _band_top(config, carrier_hz: float, settings: DiagnosisSettings) -> float:
+    """The highest frequency the diagnosis reads at ``carrier_hz``, Hz."""
+    harmonics = max(settings.mesh_harmonics, _mesh_harmonic(config))
+    return (harmonics + 0.6) * config.gear_set.ring_teeth * carrier_hz
+
+
+def sample_rate_misfit(
+    fs: float, config, settings: DiagnosisSettings, carrier_hz: float | None = None
+) -> str | None:
+    """Why ``fs`` does not cover the analysis band at ``carrier_hz`` (before the speed is known,
+    ``None``: at the slowest plausible speed, the message quoting the nominal), or None when it does."""
+    if carrier_hz is None:
+        nominal = _nominal_carrier_hz(config)
+        if nominal is None or fs >= RATE_MARGIN * _band_top(config, (1 - SPEED_RANGE) * nominal, settings):
+            return None
+        carrier_hz, where = nominal, "at the config's nominal speed"
+    elif fs >= RATE_MARGIN * _band_top(config, carrier_hz, settings):
+        return None
+    else:
+        where = "at the record's speed"
+    top = _band_top(config, carrier_hz, settings)
+    f_m = config.gear_set.ring_teeth * carrier_hz
+    return (
+        f"sample rate {fs:.4g} Hz too low: the analysis band reaches {top:.4g} Hz ({top / f_m:.3g} × "
+        f"the mesh frequency {f_m:.4g} Hz {where}) and needs ≥ {RATE_MARGIN * top:.4g} Hz"
+    )
+
+
+def speed_misfit(config, carrier_hz: float, source: str) -> str | None:
+    """Why the carrier frequency is implausible for ``config`` (not forwards, or beyond ±25 % of
+    the nominal), or None."""
+    if not (math.isfinite(carrier_hz) and carrier_hz > 0):
+        return f"the carrier does not turn forwards ({carrier_hz:.4g} Hz from the {source})"
+    nominal = _nominal_carrier_hz(config)
+    if nominal is not None and abs(carrier_hz / nominal - 1) > SPEED_RANGE:
+        return (
+            f"carrier {carrier_hz:.4g} Hz (from the {source}) is {100 * (carrier_hz / nominal - 1):+.0f} % "
+            f"off the config's nominal {nominal:.4g} Hz (plausible within ±{100 * SPEED_RANGE:.0f} %)"
+        )
+    return None
+
+
+def speed_spread(angle: np.ndarray, fs: float) -> float:
+    """The carrier speed's largest relative departure from its mean over the record, from the
+    angle's slope over 1 s windows (0 at constant speed; 0 for records shorter than 3 s).
+
+    Examples
+    --------
+    >>> t = np.arange(10000) / 100.0
+    >>> round(speed_spread(2 * np.pi * (0.5 * t + 0.05 * np.sin(0.1 * t)), 100.0), 3)
+    0.01
+    """
+    step = max(round(fs), 1)
+    a = np.asarray(angle, dtype=float)[::step]
+    if a.size < 4:
+        return 0.0
+    w = np.diff(a)
+    mean = (a[-1] - a[0]) / (a.size - 1)
+    return float(np.max(np.abs(w - mean)) / mean) if mean > 0 else 0.0
+
+
+def _line_peaks(x: np.ndarray, fs: float, f_line: float, half: float) -> tuple[float, float, float, float]:
+    """(the peak PSD within ±``half`` of ``f_line``, the median PSD around that band, the strongest
+    bin's frequency and PSD between 0.25 and 2.5 × ``f_line``)."""
+    f, p = psd(x, fs)
+    df = f[1] - f[0]
+    half = max(half, LINE_BINS * df)
+    dist = np.abs(f - f_line)
+    band = dist <= half
+    around = (dist > half + LINE_BINS * df) & (dist <= half + SEARCH_BAND * f_line) & (f > 0)
+    wide = (f >= 0.25 * f_line) & (f <= 2.5 * f_line)
+    k = np.flatnonzero(wide)[np.argmax(p[wide])] if wide.any() else 0
+    if not band.any() or not around.any():
+        return 0.0, 1.0, float(f[k]), float(p[k])
+    return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k])
+
+
+def mesh_line_misfit(recording, config, carrier_hz: float) -> str | None:
+    """Why no current shows the mesh line where the kinematics put it at ``carrier_hz`` (see the
+    module docstring), or None. With a carrier angle ``carrier_hz`` places the line; without, it
+    was read from the strongest peak near the nominal line, which must then be a line, and not a
+    harmonic of a line 10 dB stronger that is no mesh harmonic (as a sample rate off by 2 makes)."""
+    harm = _mesh_harmonic(config)
+    f_line = harm * config.gear_set.ring_teeth * carrier_hz
+    from_angle = recording.carrier_angle is not None
+    spread = speed_spread(recording.carrier_angle, recording.fs) if from_angle else 0.0
+    half = (LINE_TOLERANCE + spread) * f_line
+    peaks = [
+        _line_peaks(x, recording.fs, f_line, half) for x in recording.channels.values() if np.ptp(x) > 0
+    ]
+    if not peaks:
+        return None  # every channel constant: analyse() says so
+    peak, floor, f_top, p_top = max(peaks, key=lambda v: v[0] / max(v[1], 1e-300))
+    name = "mesh line" if harm == 1 else f"mesh line ({harm} × f_mesh)"
+    if 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300)) < LINE_PROMINENCE_DB:
+        if from_angle:
+            where = f"at {f_line:.4g} Hz"
+        else:
+            nominal = harm * config.gear_set.ring_teeth * (_nominal_carrier_hz(config) or carrier_hz)
+            where = f"within ±{100 * SEARCH_BAND:.0f} % of {nominal:.4g} Hz"
+        return f"{name} expected {where} not found (strongest line {f_top:.4g} Hz)"
+    bins = 2 * recording.fs / next(iter(recording.channels.values())).size
+    for k in (2, 3, 4):
+        below = abs(f_top - f_line / k) <= max(half, bins)
+        if below and harm % k and p_top > 10 * peak:
+            return (
+                f"the {name} found at {f_line:.4g} Hz is harmonic {k} of a line 10 dB stronger at "
+                f"{f_top:.4g} Hz, which the kinematics do not put there (is the sample rate right?)"
+            )
+    return None
+
+
+def current_level_misfits(recording, config, carrier_hz: float) -> list[str]:
+    """Why the currents' levels do not fit the configuration's operating point at ``carrier_hz``
+    (see the module docstring: ×1/3…×3 of the mean; a record without its mean is compared by its
+    RMS against 3 × the current, nothing more), one reason per channel."""
+    from epicycle.diagnosis.severity import config_at_speed
+    from epicycle.dynamics.machines import operating_point
+    from epicycle.dynamics.model import build_model
+
+    at_speed = config_at_speed(config.with_defects(), carrier_hz)
+    op = operating_point(at_speed, build_model(at_speed))
+    expected = {"motor_current": abs(op.motor_current), "generator_current": abs(op.generator_current)}
+    scale = max(expected.values())
+    reasons = []
+    for name, x in recording.channels.items():
+        if name not in expected or np.ptp(x) == 0:
+            continue
+        level, mean, rms = expected[name], abs(float(np.mean(x))), float(np.std(x))
+        if level <= 1e-9 * scale:
+            reasons.append(f"{name} varies (RMS {rms:.3g}) but the configured model carries none")
+        elif mean >= rms and not 1 / LEVEL_FACTOR <= mean / level <= LEVEL_FACTOR:
+            reasons.append(
+                f"{name} mean {mean:.4g} A is {mean / level:.3g} × the {level:.4g} A of the config's "
+                f"operating point at carrier {carrier_hz:.4g} Hz (plausible ×1/{LEVEL_FACTOR:g} to "
+                f"×{LEVEL_FACTOR:g})"
+            )
+        elif mean < rms and rms > LEVEL_FACTOR * level:
+            reasons.append(
+                f"{name} has no mean and its RMS {rms:.4g} exceeds {LEVEL_FACTOR:g} × the {level:.4g} A "
+                f"of the config's operating point at carrier {carrier_hz:.4g} Hz"
+            )
+    return reasons
+
+
+def misfits(
+    recording,
+    config,
+    settings: DiagnosisSettings,
+    carrier_hz: float | None = None,
+    source: str = "",
+) -> list[str]:
+    """Every reason why ``recording`` does not fit ``config``; empty when it fits.
+
+    Parameters
+    ----------
+    recording : Recording
+        The current channels (and carrier angle) to be diagnosed.
+    config : Config
+    settings : DiagnosisSettings
+    carrier_hz : float, optional
+        The record's carrier frequency. Without it only the sample rate is checked, at the
+        nominal speed (call this before estimating the speed from the mesh line).
+    source : str
+        Where ``carrier_hz`` came from (for the messages).
+
+    Returns
+    -------
+    list of str
+        The reasons, in the order of the checks (sample rate, speed, mesh line, current
+        levels); a failed sample-rate or speed check stops the others, which would not mean much.
+    """
+    if carrier_hz is None:
+        if recording.carrier_angle is not None:
+            return []
+        reason = sample_rate_misfit(recording.fs, config, settings)
+        return [reason] if reason else []
+    for reason in (
+        speed_misfit(config, carrier_hz, source),
+        sample_rate_misfit(recording.fs, config, settings, carrier_hz),
+    ):
+        if reason:
+            return [reason]
+    line = mesh_line_misfit(recording, config, carrier_hz)
+    return ([line] if line else []) + current_level_misfits(recording, config, carrier_hz)
