@@ -82,7 +82,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         )
     recording = Recording(full.source, full.fs, currents, full.carrier_angle)
     check_channels(recording)
-    carrier_hz, source, misfit = math.nan, "record (not estimated)", misfits(recording, config, settings)
+    carrier_hz, source, misfit = math.nan, "not estimated", misfits(recording, config, settings)
     if not misfit:
         carrier_hz, source = estimate_carrier_hz(recording, config)
         misfit = misfits(recording, config, settings, carrier_hz, source)
