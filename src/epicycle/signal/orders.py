@@ -282,9 +282,9 @@ def tacholess_angle(
     Notes
     -----
     A first estimate follows the line's ridge in a short-time Fourier transform
-    (:func:`scipy.signal.stft`, the path by :func:`ridge_path`); each refinement mixes the line down to zero frequency with the
-    current angle, low-passes the product at ``tracking_hz`` (zero-phase Butterworth) and adds
-    its phase, divided by the order, to the angle.
+    (:func:`scipy.signal.stft`, the path by :func:`ridge_path`); each refinement mixes the line
+    down to zero frequency with the current angle, low-passes the product at ``tracking_hz``
+    (zero-phase Butterworth) and adds its phase, divided by the order, to the angle.
 
     Examples
     --------
