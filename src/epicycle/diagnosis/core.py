@@ -34,6 +34,8 @@ logger = logging.getLogger(__name__)
 __all__ = ["DiagnosisResult", "DiagnosisSettings", "analyse", "diagnose"]
 
 SEVERITY_KIND = "equivalent spall depth, m"
+SEVERITY_PERIODS = 40  # model time per severity run: periods of the lowest defect frequency (15 put a
+# planet spall 27 % high: at the coarser resolution the mesh line's leakage skirt raises the floors)
 
 
 def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | None = None) -> DiagnosisResult:
@@ -110,7 +112,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     gs = config.gear_set
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
     lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
-    sim_duration = settings.severity_duration or max(40 / lowest, 2.0)
+    sim_duration = settings.severity_duration or max(SEVERITY_PERIODS / lowest, 2.0)
     sim_fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
     chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
     if baseline is None:

@@ -22,7 +22,8 @@ class DiagnosisSettings:
     seed : int
         Seed of the Monte Carlo threshold (and, + 1, of the severity interval's noise).
     severity_duration : float or None
-        Model time per severity run, s; default ``max(40 / f_d lowest, 2)``.
+        Model time per severity run, s; default ``max(40 / f_d lowest, 2)`` (40 periods of the
+        lowest defect frequency).
     planet1_angle_deg : float
         The recorded carrier angle (deg) at which planet 1 stands at the reference (ψ = 0) from
         which the planet positions and the transducer are measured: the tacho's zero offset.
