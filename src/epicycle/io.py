@@ -472,6 +472,7 @@ def read_recording(
     angle_column: str | None = None,
     tacho_column: str | None = None,
     pulses_per_revolution: int = 1,
+    speed_column: str | None = None,
 ) -> Recording:
     """Read a record for diagnosis from CSV, Parquet, MATLAB .mat, NI TDMS or an epicycle result.
 
@@ -492,6 +493,12 @@ def read_recording(
     tacho_column : str, optional
         Tacho pulse channel: rising edges through the mid level, ``pulses_per_revolution`` per
         carrier revolution, turned into a carrier angle by linear interpolation between pulses.
+    pulses_per_revolution : int
+        Tacho pulses per carrier revolution.
+    speed_column : str, optional
+        Carrier speed channel, rad/s, integrated into a carrier angle (trapezoidal rule; the
+        angle's zero is the first sample, so planet positions need ``planet1_angle_deg``).
+        One of ``angle_column``, ``tacho_column`` and ``speed_column`` is used, in that order.
 
     Raises
     ------
@@ -509,7 +516,7 @@ def read_recording(
             f"{path}: no channel selected and no motor_current/generator_current column "
             f"(columns: {', '.join(k for k in cols if not k.startswith('__'))})"
         )
-    for name in [*wanted, *(c for c in (angle_column, tacho_column) if c)]:
+    for name in [*wanted, *(c for c in (angle_column, tacho_column, speed_column) if c)]:
         if name not in cols:
             avail = ", ".join(k for k in cols if not k.startswith("__"))
             raise DataError(f"{path}: missing channel {name!r} (channels: {avail})")
@@ -543,4 +550,17 @@ def read_recording(
         angle[head] = k[0] - slope * (edges[0] - np.flatnonzero(head))
         tail = np.isnan(angle)
         angle[tail] = k[-1] + slope * (np.flatnonzero(tail) - edges[-1])
+    elif speed_column:
+        from epicycle.signal.orders import angle_from_speed
+
+        speed = _numeric(path, speed_column, cols[speed_column])
+        if speed.size != n_rows:
+            raise DataError(f"{path}: channel {speed_column!r} has {speed.size} rows, the channels {n_rows}")
+        slow = np.flatnonzero(speed <= 0)
+        if slow.size:
+            raise DataError(
+                f"{path}: channel {speed_column!r}, row {int(slow[0]) + 1}: carrier speed "
+                f"{speed[slow[0]]:.6g} rad/s; the carrier must turn forwards (speed > 0)"
+            )
+        angle = angle_from_speed(speed, float(fs))
     return Recording(str(path), float(fs), data, angle)

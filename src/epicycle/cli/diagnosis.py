@@ -35,7 +35,9 @@ def diagnose_cmd(
     fs: Annotated[float | None, typer.Option(help="sample rate, Hz, if the file has no time")] = None,
     time_column: Annotated[str, typer.Option(help="time column, s")] = "time",
     angle_column: Annotated[str | None, typer.Option(help="carrier angle channel, rad")] = None,
-    tacho_column: Annotated[str | None, typer.Option(help="tacho pulse channel (1/carrier rev)")] = None,
+    tacho_column: Annotated[str | None, typer.Option(help="tacho pulse channel")] = None,
+    pulses_per_rev: Annotated[int, typer.Option(min=1, help="tacho pulses per carrier revolution")] = 1,
+    speed_column: Annotated[str | None, typer.Option(help="carrier speed channel, rad/s")] = None,
     far: Annotated[float, typer.Option(help="false-alarm rate of the detection")] = 0.01,
     planet1_angle: Annotated[
         float, typer.Option(help="recorded carrier angle (deg) at which planet 1 is at the reference")
@@ -58,7 +60,13 @@ def diagnose_cmd(
     writable(out_path, png)
     names = [c.strip() for c in channels.split(",") if c.strip()] or None
     kw = dict(
-        channels=names, time_column=time_column, fs=fs, angle_column=angle_column, tacho_column=tacho_column
+        channels=names,
+        time_column=time_column,
+        fs=fs,
+        angle_column=angle_column,
+        tacho_column=tacho_column,
+        pulses_per_revolution=pulses_per_rev,
+        speed_column=speed_column,
     )
     rec = read_recording(signal_file, **kw)
     base = read_recording(baseline, **kw) if baseline is not None else None

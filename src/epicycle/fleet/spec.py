@@ -181,7 +181,8 @@ class RecordDefaults(_Spec):
     ``preset`` or ``config`` (a configuration file, relative to the manifest) — at most one,
     ``"paper"`` when neither — with ``set`` overrides; the diagnosis's ``false_alarm_rate`` in
     (0, 0.5) and ``planet1_angle_deg``; how to read the file (``channels``, ``time_column``, ``fs``,
-    ``angle_column``, ``tacho_column``); an optional healthy ``baseline`` record.
+    ``angle_column``, ``tacho_column`` with ``pulses_per_revolution``, ``speed_column``); an
+    optional healthy ``baseline`` record.
     """
 
     preset: str | None = None
@@ -194,6 +195,8 @@ class RecordDefaults(_Spec):
     fs: Annotated[float, Field(gt=0)] | None = None
     angle_column: str | None = None
     tacho_column: str | None = None
+    pulses_per_revolution: Annotated[int, Field(ge=1)] = 1
+    speed_column: str | None = None
     baseline: str | None = None
 
     @model_validator(mode="after")
@@ -204,7 +207,7 @@ class RecordDefaults(_Spec):
 
     def read_options(self) -> dict[str, Any]:
         """The keyword arguments of :func:`epicycle.io.read_recording` this entry sets."""
-        keys = ("time_column", "fs", "angle_column", "tacho_column")
+        keys = ("time_column", "fs", "angle_column", "tacho_column", "pulses_per_revolution", "speed_column")
         read = {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
         read["channels"] = self.channels
         return read
