@@ -31,7 +31,10 @@ logger = logging.getLogger(__name__)
 
 __all__ = ["DiagnosisResult", "DiagnosisSettings", "analyse", "diagnose"]
 
-SEVERITY_KIND = "equivalent spall depth, m"
+SEVERITY_KIND = (
+    "equivalent depth of a 10° raised-cosine spall, m (the spall on one tooth of the located gear, "
+    "a planet's on its sun flank, that gives the measured excess family power in the configured model)"
+)
 
 
 def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | None = None) -> DiagnosisResult:
@@ -102,11 +105,11 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         if location in ("planet", None)
         else f"not applicable: the defect is located on the {location}"
     )
-    size = interval = planet = crack = None
+    size = interval = planet = crack = estimate = None
     if detected:
-        size, interval, crack = severity(
-            recording, at_speed, location, a, settings, sim_duration, sim_fs, chans
-        )
+        estimate = severity(recording, at_speed, location, a, settings, sim_duration, sim_fs, chans)
+        if estimate is not None:
+            size, interval, crack = estimate.depth, estimate.interval, estimate.crack
         identifiable = location == "planet" and reason.startswith("not identified")
         if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
             planet, reason = identify_planet_from_vibration(full, at_speed, averages)
@@ -121,6 +124,9 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         severity_interval=interval,
         severity_kind=SEVERITY_KIND,
         crack_equivalent=crack,
+        severity_noise_interval=None if estimate is None else estimate.noise_interval,
+        te_area=None if estimate is None else estimate.te_area,
+        te_area_interval=None if estimate is None else estimate.te_area_interval,
         statistics=a["statistics"],
         thresholds=a["thresholds"],
         carrier_hz=carrier_hz,

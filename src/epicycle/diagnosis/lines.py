@@ -53,6 +53,8 @@ def line_bins(f: np.ndarray, lines: np.ndarray) -> np.ndarray:
 def noise_floors(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
     """Local noise floor (PSD, units²/Hz) at each line: the *mean* PSD over ±40 bins, the bins in
     ``guard`` left out; with 8 or fewer bins left, the mean of the whole spectrum (DC excluded).
+    ``p`` may hold several spectra along its last axis (one floor row each); so may the other
+    line functions here.
 
     Examples
     --------
@@ -62,18 +64,20 @@ def noise_floors(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndar
     """
     w = np.where(guard, 0.0, p)
     c = np.where(guard, 0.0, 1.0)
-    cs_w, cs_c = np.r_[0.0, np.cumsum(w)], np.r_[0.0, np.cumsum(c)]
+    zero = np.zeros((*w.shape[:-1], 1))
+    cs_w, cs_c = np.concatenate([zero, np.cumsum(w, axis=-1)], axis=-1), np.r_[0.0, np.cumsum(c)]
     idx = line_bins(f, lines)
     lo, hi = np.maximum(idx - FLOOR_BINS, 1), np.minimum(idx + FLOOR_BINS + 1, f.size)
     count = cs_c[hi] - cs_c[lo]
-    return np.where(count > 8, (cs_w[hi] - cs_w[lo]) / np.maximum(count, 1), np.mean(p[1:]))
+    whole = np.mean(p[..., 1:], axis=-1, keepdims=True)
+    return np.where(count > 8, (cs_w[..., hi] - cs_w[..., lo]) / np.maximum(count, 1), whole)
 
 
 def lobe_powers(f: np.ndarray, p: np.ndarray, lines: np.ndarray) -> np.ndarray:
     """Power in the ±2-bin Hann lobe of each line, units² (leakage-corrected line power)."""
     df = f[1] - f[0]
     idx = line_bins(f, lines)
-    return (p[idx - 2] + p[idx - 1] + p[idx] + p[idx + 1] + p[idx + 2]) * df
+    return (p[..., idx - 2] + p[..., idx - 1] + p[..., idx] + p[..., idx + 1] + p[..., idx + 2]) * df
 
 
 def lobe_noise(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:

@@ -24,6 +24,10 @@ def _floats(values: Any) -> tuple[float, ...] | None:
     return None if values is None else tuple(to_float(v) for v in values)
 
 
+def _listed(values: Any) -> list[float] | None:
+    return None if values is None else [float(v) for v in values]
+
+
 @dataclass(frozen=True, eq=False)
 class DiagnosisResult(Result):
     """Outcome of :func:`epicycle.diagnosis.diagnose`, with everything that led to it.
@@ -51,6 +55,13 @@ class DiagnosisResult(Result):
     # (stiffness loss, 95 % low, high) of the root crack giving the same excess power; a loss at
     # MAX_CRACK_LOSS means no crack explains it
     crack_equivalent: tuple[float, float, float] | None = None
+    # the severity's 95 % interval from the record's noise alone (severity_interval adds the
+    # model-form uncertainty: epicycle.diagnosis.uncertainty)
+    severity_noise_interval: tuple[float, float] | None = None
+    # transmission-error area per engagement, m² along the line of action, and its 95 % interval
+    # (shape-independent: epicycle.diagnosis.uncertainty)
+    te_area: float | None = None
+    te_area_interval: tuple[float, float] | None = None
     indicators: dict[str, dict[str, float]] = field(default_factory=dict)
     settings: DiagnosisSettings = field(default_factory=DiagnosisSettings)
     source: str = ""
@@ -70,6 +81,9 @@ class DiagnosisResult(Result):
             "severity_interval": list(self.severity_interval) if self.severity_interval else None,
             "severity_kind": self.severity_kind,
             "crack_equivalent": list(self.crack_equivalent) if self.crack_equivalent else None,
+            "severity_noise_interval": _listed(self.severity_noise_interval),
+            "te_area": self.te_area,
+            "te_area_interval": _listed(self.te_area_interval),
             "false_alarm_rate": self.settings.false_alarm_rate,
             "statistics": dict(self.statistics),
             "thresholds": dict(self.thresholds),
@@ -110,6 +124,9 @@ class DiagnosisResult(Result):
             speed_source=data["speed_source"],
             location_ratios=numbers(data.get("location_ratios", {})),
             crack_equivalent=crack,  # type: ignore[arg-type]
+            severity_noise_interval=_floats(data.get("severity_noise_interval")),  # type: ignore[arg-type]
+            te_area=_optional_float(data.get("te_area")),
+            te_area_interval=_floats(data.get("te_area_interval")),  # type: ignore[arg-type]
             indicators={ch: numbers(t) for ch, t in data.get("indicators", {}).items()},
             settings=DiagnosisSettings.from_dict(data.get("settings", {})),
             source=data.get("source", ""),
@@ -188,6 +205,16 @@ class DiagnosisResult(Result):
                 lines.append(
                     f"Severity ({self.severity_kind}): {self.severity:.3g} (95 % interval "
                     f"{lo:.3g} – {hi:.3g})."
+                )
+            if self.severity_noise_interval is not None:
+                lo, hi = self.severity_noise_interval
+                lines.append(f"From the record's noise alone the interval would be {lo:.3g} – {hi:.3g}.")
+            if self.te_area is not None and self.te_area_interval is not None:
+                lo, hi = self.te_area_interval
+                lines.append(
+                    f"Transmission-error area per engagement (shape-independent size): "
+                    f"{self.te_area * 1e12:.3g} µm·mm along the line of action (95 % interval "
+                    f"{lo * 1e12:.3g} – {hi * 1e12:.3g})."
                 )
             if self.crack_text:
                 lines.append(f"If it is a root crack: {self.crack_text}.")

@@ -7,12 +7,16 @@ import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import numpy as np
-
 from epicycle.config import Crack, Spall
 from epicycle.diagnosis.analysis import analyse
-from epicycle.diagnosis.lines import noise_level
+from epicycle.diagnosis.lines import DEFECT_FREQUENCY
 from epicycle.diagnosis.settings import DiagnosisSettings
+from epicycle.diagnosis.uncertainty import (
+    SeverityEstimate,
+    assess,
+    crack_width_periods,
+    static_mesh_deflection,
+)
 from epicycle.dynamics.machines import operating_point
 from epicycle.dynamics.model import build_model
 from epicycle.dynamics.simulation import simulate
@@ -20,8 +24,12 @@ from epicycle.gears.geometry import derive_geometry
 from epicycle.io import Recording
 
 FIT_ITERATIONS = 6
+CRACK_ITERATIONS = 2  # the secant step from two runs
+# the runs behind the model-form spread: this many periods of the located defect's frequency,
+# after SETTLING_PERIODS left out (ratios between runs of one length; the fits run the full length)
+SENSITIVITY_PERIODS = 16
+SETTLING_PERIODS = 4
 MAX_CRACK_LOSS = 0.95  # an equivalent crack past this loses the tooth: reported as "≥"
-INTERVAL_DRAWS = 20  # noisy copies of the fitted model behind the 95 % interval
 
 
 def config_at_speed(config, carrier_hz: float):
@@ -65,11 +73,13 @@ def equivalent_spall(config, location: str, depth: float, planet: int = 1):
     return config.with_defects(equivalent_defect(location, "spall", depth, planet))
 
 
-def simulated_recording(config, duration: float, fs: float, channels: Sequence[str]):
-    """A noise-free record of ``channels`` (with the carrier angle) simulated from ``config``."""
+def simulated_recording(config, duration: float, fs: float, channels: Sequence[str], settle: float = 0.0):
+    """A noise-free record of ``channels`` (with the carrier angle) simulated from ``config``, the
+    first ``settle`` seconds of model time left out."""
 
-    res = simulate(config, duration, fs)
-    return Recording("model", res.fs, {k: res[k] for k in channels}, res["carrier_angle"])
+    res = simulate(config, duration + settle, fs)
+    first = round(settle * res.fs)
+    return Recording("model", res.fs, {k: res[k][first:] for k in channels}, res["carrier_angle"][first:])
 
 
 def static_deflection(config) -> float:
@@ -81,21 +91,29 @@ def static_deflection(config) -> float:
 
 
 def fit_size(
-    model_excess: Callable[[float], float], measured: float, size: float, ceiling: float
+    model_excess: Callable[[float], float],
+    measured: float,
+    size: float,
+    ceiling: float,
+    iterations: int = FIT_ITERATIONS,
 ) -> float | None:
     """The size whose simulated excess power ``model_excess(size)`` matches ``measured``.
 
     Power ∝ size^p with p = 2 to start (small defects), then the secant slope in log-log (clipped
-    to [0.5, 8]; a deep crack grows faster); at most ``FIT_ITERATIONS`` simulations, stopping on a
-    step below 2 % or at ``ceiling``. None when the model shows no excess power.
+    to [0.5, 8]; a deep crack grows faster); at most ``iterations`` simulations, stopping on a
+    step below 2 % or at ``ceiling``. None when the model shows no excess power. With one
+    iteration the answer is the first step: exact when the power is ∝ size² (an error in a linear
+    mesh).
 
     Examples
     --------
     >>> round(fit_size(lambda d: 3.0 * d**2, 12.0, 1.0, math.inf), 4)
     2.0
+    >>> round(fit_size(lambda d: 3.0 * d**2, 12.0, 0.1, math.inf, iterations=1), 12)
+    2.0
     """
     slope, last = 2.0, None
-    for _ in range(FIT_ITERATIONS):
+    for _ in range(iterations):
         model = model_excess(size)
         if model <= 0:
             return None
@@ -119,59 +137,64 @@ def severity(
     duration: float,
     fs: float,
     chans: Sequence[str],
-) -> tuple[float | None, tuple[float, float] | None, tuple[float, float, float] | None]:
-    """Equivalent spall depth (m) matching the measured excess family power of ``location``, its
-    95 % interval, and the equivalent root crack (stiffness loss, low, high; same relative
-    interval), or Nones when nothing is to fit.
+) -> SeverityEstimate | None:
+    """The equivalent spall depth (m) matching the measured excess family power of ``location``,
+    the equivalent root crack, the TE area and their 95 % intervals
+    (:func:`epicycle.diagnosis.uncertainty.assess`), or None when nothing is to fit.
 
     The model runs (``duration`` s at ``fs``, channels ``chans``) are analysed with the record's
-    families and speed from ``analysis``. The interval: ``INTERVAL_DRAWS`` copies of the fitted
-    model's record (the record's length and rate), each channel with fresh white noise of the
-    record channel's :func:`epicycle.diagnosis.lines.noise_level` (a white noise's σ).
-    The estimate scaling as √(excess power), the 2.5 % and 97.5 % quantiles of
-    √(excess / mean excess) over the copies, widened to include 1, scale the estimate (the
-    crack's loss alike, capped at ``MAX_CRACK_LOSS``).
+    families and speed from ``analysis``. In a linear mesh (no tooth separation, no backlash) the
+    spall's power is ∝ depth², and one run gives the depth; otherwise :func:`fit_size` iterates.
+    The crack's power is not quadratic in its loss: ``CRACK_ITERATIONS`` runs, from the loss whose
+    first-order TE area is the spall's. The model-form runs (:func:`epicycle.diagnosis.uncertainty.
+    perturbations`, and the nominal model they are compared with) are shorter: ``SENSITIVITY_PERIODS``
+    of the located defect's period after ``SETTLING_PERIODS`` (at least 5.5 periods of the lowest
+    defect frequency, at most ``duration``).
     """
-
     measured = analysis["excess"][location]
     if measured <= 0:
-        return None, None, None
+        return None
+    given = {"thresholds": dict.fromkeys(analysis["families"], 1.0), "families": analysis["families"]}
+    runs: dict[str, tuple[float, dict[str, Any]]] = {}
 
-    def excess(rec) -> float:  # the same families and speed as the measurement
-        quick = DiagnosisSettings(realizations=1)
-        return analyse(rec, at_speed, quick, analysis["carrier_hz"], families=analysis["families"])["excess"][
-            location
-        ]
+    def model(config, span: float = duration, settle: float = 0.0) -> dict[str, Any]:
+        res = simulated_recording(config, span, fs, chans, settle)  # the measurement's families and speed
+        rec = Recording("model", res.fs, res.channels)
+        return analyse(rec, at_speed, DiagnosisSettings(realizations=1), analysis["carrier_hz"], **given)
 
-    def model_excess(defective: Callable[[float], Any]) -> Callable[[float], float]:
-        return lambda size: excess(simulated_recording(defective(size), duration, fs, chans))
+    def fitted(kind: str, defective: Callable[[float], Any]) -> Callable[[float], float]:
+        def run(size: float) -> float:
+            runs[kind] = (size, model(defective(size)))
+            return runs[kind][1]["excess"][location]
 
-    spall = model_excess(lambda d: equivalent_spall(at_speed, location, d))
-    depth = fit_size(spall, measured, 0.05 * static_deflection(at_speed), math.inf)
-    if depth is None:
-        return None, None, None
-    crack = model_excess(lambda x: equivalent_crack(at_speed, location, x))
-    loss = fit_size(crack, measured, 0.1, MAX_CRACK_LOSS)
-    rng = np.random.default_rng(settings.seed + 1)
-    noise = {k: noise_level(v, recording.fs) for k, v in recording.channels.items() if k in chans}
-    clean = simulated_recording(
-        equivalent_spall(at_speed, location, depth), recording.duration, recording.fs, chans
+        return run
+
+    linear = not (at_speed.mesh.tooth_separation or at_speed.mesh.backlash > 0)
+    spall = fitted("spall", lambda d: equivalent_spall(at_speed, location, d))
+    depth = fit_size(
+        spall, measured, 0.05 * static_deflection(at_speed), math.inf, 1 if linear else FIT_ITERATIONS
     )
-    spread = [
-        max(
-            excess(
-                Recording(
-                    "resample",
-                    clean.fs,
-                    {k: v + rng.normal(scale=noise[k], size=v.size) for k, v in clean.channels.items()},
-                )
-            ),
-            0.0,
-        )
-        for _ in range(INTERVAL_DRAWS)
-    ]
-    rel = np.sqrt(np.asarray(spread) / max(np.mean(spread), 1e-300))
-    lo, hi = np.quantile(rel, [0.025, 0.975])
-    lo, hi = min(lo, 1.0), max(hi, 1.0)
-    cracked = None if loss is None else (float(loss), float(loss * lo), float(min(loss * hi, MAX_CRACK_LOSS)))
-    return float(depth), (float(depth * lo), float(depth * hi)), cracked
+    if depth is None:
+        return None
+    mesh = "ring" if location == "ring" else "sun"
+    gs = at_speed.gear_set
+    teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[location]
+    first = (
+        depth
+        * (10.0 / 360 * teeth)
+        / (static_mesh_deflection(at_speed, mesh) * crack_width_periods(at_speed, location, mesh))
+    )
+    crack = fitted("crack", lambda x: equivalent_crack(at_speed, location, x))
+    loss = fit_size(crack, measured, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
+
+    period = 1 / analysis["frequencies"][DEFECT_FREQUENCY[location]]
+    lowest = min(analysis["frequencies"][v] for v in DEFECT_FREQUENCY.values())
+    span = min(max(SENSITIVITY_PERIODS * period, 5.5 / lowest), duration)
+
+    def perturbed(overrides: dict[str, Any]) -> dict[str, Any]:  # shorter runs, after settling
+        config = equivalent_spall(at_speed.with_overrides(overrides), location, depth)
+        return model(config, span, SETTLING_PERIODS * period)
+
+    return assess(
+        analysis, location, at_speed, depth, loss, runs, perturbed, settings.seed + 1, MAX_CRACK_LOSS
+    )
