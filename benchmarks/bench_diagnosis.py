@@ -203,7 +203,7 @@ def covers(interval, truth) -> bool:
     return interval is not None and truth is not None and interval[0] <= truth <= interval[1]
 
 
-def report_case(i, truth, res, tally, args, machine, rec, seconds) -> None:
+def report_case(i, truth, res, tally, args, machine, rec, seconds, cpu) -> None:
     """Score one defect case into ``tally`` and print its line."""
     ok = res.detected and res.location == truth["loc"]
     tally["located"] += ok
@@ -240,20 +240,20 @@ def report_case(i, truth, res, tally, args, machine, rec, seconds) -> None:
                 if res.severity_interval
                 else ""
             )
-            + f"; area {truth['area'] * 1e12:7.1f} µm·mm -> "
+            + f"; area {truth['area'] * 1e9:7.1f} µm·mm -> "
             + (
-                f"{area * 1e12:7.1f} [{res.te_area_interval[0] * 1e12:.1f}, "
-                f"{res.te_area_interval[1] * 1e12:.1f}]"
+                f"{area * 1e9:7.1f} [{res.te_area_interval[0] * 1e9:.1f}, "
+                f"{res.te_area_interval[1] * 1e9:.1f}]"
                 if area
                 else "none"
             )
         )
     if truth["loc"] == "planet" and args.vibration:
         line += f", planet {truth['planet']} -> {res.planet or 'none'}"
-    print(line + f"  ({seconds:.1f} s)", flush=True)
+    print(line + f"  ({seconds:.1f} s, CPU {cpu:.1f} s)", flush=True)
 
 
-def summary(args, tally, times, sims, n_healthy) -> None:
+def summary(args, tally, times, cpu, sims, n_healthy) -> None:
     n = args.cases
     print()
     extra = ", with vibration and carrier angle" if args.vibration else ""
@@ -301,7 +301,8 @@ def summary(args, tally, times, sims, n_healthy) -> None:
         )
     print(
         f"diagnosis wall time: median {statistics.median(times):.1f} s, max {max(times):.1f} s "
-        f"(target ≤ 5 s); simulating the record took {statistics.median(sims):.1f} s "
+        f"(target ≤ 5 s); CPU time median {statistics.median(cpu):.1f} s, max {max(cpu):.1f} s; "
+        f"simulating the record took {statistics.median(sims):.1f} s "
         f"(ratio {statistics.median(times) / statistics.median(sims):.1f}×)"
     )
     sys.stdout.flush()
@@ -342,7 +343,7 @@ def main() -> None:
         "area_widths": [],
         "named": {"right": 0, "wrong": 0, "abstained": 0},
     }
-    times, sims = [], []
+    times, cpu, sims = [], [], []
     kinds = [True] * args.cases + [False] * args.healthy
     rng.shuffle(kinds)
     folder = tempfile.mkdtemp(prefix="bench-diagnosis-")
@@ -352,17 +353,19 @@ def main() -> None:
         sims.append(sim_time)
         for _ in range(1 if defect else args.noise_draws):
             rec = noisy_record(rng, run, base, args)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = diagnose(rec, base)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
             if defect:
-                report_case(i, truth, res, tally, args, machine, rec, times[-1])
+                report_case(i, truth, res, tally, args, machine, rec, times[-1], cpu[-1])
             else:
                 n_healthy += 1
                 tally["alarms"] += res.detected
                 verdict = "ALARM " + res.location if res.detected else "ok"
-                print(f"case {i:3d}: healthy -> {verdict}  ({times[-1]:.1f} s)", flush=True)
-    summary(args, tally, times, sims, n_healthy)
+                took = f"({times[-1]:.1f} s, CPU {cpu[-1]:.1f} s)"
+                print(f"case {i:3d}: healthy -> {verdict}  {took}", flush=True)
+    summary(args, tally, times, cpu, sims, n_healthy)
 
 
 if __name__ == "__main__":

@@ -76,15 +76,20 @@ def test_detects_locates_and_sizes(paper, defect):
     # [14.5, 16.0], 8 µm ring in [7.51, 8.46])
     lo, hi = res.severity_interval
     assert lo <= defect.depth <= hi, (lo, hi)
-    # its width is the estimate's spread under the record's noise: fresh noise of the test's own
-    # level on the true run spreads √(excess power) (the estimate ∝ √power) over a 95 % range of
-    # about the interval's relative width (measured ratio 0.70 sun, 1.10 planet, 0.96 ring; the
-    # interval's noise level, the median-PSD estimate, is ≈ 0.83 of the true σ)
+    # its noise part is the estimate's spread under the record's noise: fresh noise of the test's
+    # own level on the true run spreads √(excess power) (the estimate ∝ √power) over a 95 % range of
+    # about the noise interval's relative width (measured ratio 1.00 sun, 1.83 planet, 1.35 ring:
+    # the interval draws its noise at the record's whole local floor, which near the planet's and
+    # the ring's low lines also holds the run's own deterministic low-frequency background, fixed
+    # under the test's fresh noise); the interval adds the model-form part around it
     rng = np.random.default_rng(100)
     given = dict(carrier_hz=res.carrier_hz, thresholds=res.thresholds, families=res.families)
-    excess = [analyse(noisy(run, rng), paper, **given)["excess"][res.location] for _ in range(20)]
+    excess = [analyse(noisy(run, rng), paper, **given)["excess"][res.location] for _ in range(30)]
     spread = np.ptp(np.quantile(np.sqrt(np.asarray(excess) / np.mean(excess)), [0.025, 0.975]))
-    assert 0.5 < ((hi - lo) / res.severity) / spread < 1.5, ((hi - lo) / res.severity, spread)
+    n_lo, n_hi = res.severity_noise_interval
+    ratio = ((n_hi - n_lo) / res.severity) / spread
+    assert 0.7 < ratio < 2.2, ((n_hi - n_lo) / res.severity, spread)
+    assert lo <= n_lo <= res.severity <= n_hi <= hi
     # 34 planet teeth, 3 planets: impacts at distinct mesh phases; without a carrier angle the
     # diagnosis cannot resolve them and says so
     assert res.planet is None

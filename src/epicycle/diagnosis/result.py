@@ -213,8 +213,8 @@ class DiagnosisResult(Result):
                 lo, hi = self.te_area_interval
                 lines.append(
                     f"Transmission-error area per engagement (shape-independent size): "
-                    f"{self.te_area * 1e12:.3g} µm·mm along the line of action (95 % interval "
-                    f"{lo * 1e12:.3g} – {hi * 1e12:.3g})."
+                    f"{self.te_area * 1e9:.3g} µm·mm along the line of action (95 % interval "
+                    f"{lo * 1e9:.3g} – {hi * 1e9:.3g})."
                 )
             if self.crack_text:
                 lines.append(f"If it is a root crack: {self.crack_text}.")
