@@ -305,8 +305,9 @@ def assess(
     same relative interval (capped at ``ceiling``). The TE area comes from the family's *low lines*
     (below half the mesh frequency): a short pulse train puts power ∝ area² on its low harmonics
     whatever its shape, so ``A = A_spall·√(measured / model)`` over those lines, with the fitted
-    spall's run. Its interval spans that and the same estimate from the fitted crack's run (a pulse
-    of another width and cause), widened by the low lines' noise and parameter spreads.
+    spall's run. Its interval spans that, the equivalent spall's own area (right if the defect has
+    the reference shape) and the low-line estimate from the fitted crack's run (a pulse of another
+    width and cause), widened by the low lines' noise and parameter spreads.
     """
     lines = analysis["families"][location]
     low = lines < 0.5 * analysis["frequencies"]["mesh"]
@@ -331,12 +332,11 @@ def assess(
     pitch = base_pitch(config)
     z = _teeth(config, location)
     mesh = "ring" if location == "ring" else "sun"
-    areas = [spall_area(depth, REFERENCE_WIDTH_DEG / 360 * z, pitch)]
+    reference = spall_area(depth, REFERENCE_WIDTH_DEG / 360 * z, pitch)
+    areas = [reference]
     if measured_low > 0 and at_d1[:, low].sum() > 0:
-        areas = [
-            spall_area(d1, REFERENCE_WIDTH_DEG / 360 * z, pitch)
-            * math.sqrt(measured_low / at_d1[:, low].sum())
-        ]
+        ratio = math.sqrt(measured_low / at_d1[:, low].sum())
+        areas = [spall_area(d1, REFERENCE_WIDTH_DEG / 360 * z, pitch) * ratio, reference]
         if loss is not None and loss < ceiling and "crack" in runs:
             l1, a_c = runs["crack"]
             c_low = float(_line_excess_of(a_c, lines)[:, low].sum())
