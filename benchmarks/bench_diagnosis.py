@@ -189,10 +189,13 @@ def equivalent_truth(machine, truth, res, rec) -> float | None:
         return analyse(r, machine, DiagnosisSettings(realizations=1), res.carrier_hz, **given)["excess"][loc]
 
     measured = excess(at_speed.with_defects(truth["defect"]))
-    guess = res.severity or 1e-5
-    return fit_size(
-        lambda d: excess(equivalent_spall(at_speed, loc, d, truth["planet"] or 1)), measured, guess, 1.0
-    )
+
+    def spall(depth: float) -> float:
+        return excess(equivalent_spall(at_speed, loc, depth, truth["planet"] or 1))
+
+    size = fit_size(spall, measured, res.severity or 1e-5, 1.0)
+    # one more power-law step (power ∝ depth²): the fit's 2 % stopping rule left well below 1 %
+    return None if size is None else size * (measured / spall(size)) ** 0.5
 
 
 def within(value, truth, tol) -> bool:

@@ -19,9 +19,10 @@ harmonics; they differ on the mesh sidebands as their widths differ.
 propagates the ranges in :data:`PARAMETER_RANGES` through the inverse: the sensitivity of the
 simulated excess power to each parameter at the fitted size (one model run per parameter at the
 range's end) turns into a spread of the fitted size, ``Δlog D = −Δlog E / p`` with p the fit's
-log-log slope. The spreads (uniform ranges) add in quadrature, and with the shape spread (the
-equivalent crack's TE area against the spall's: the same excess power from a pulse of another
-width) and the noise interval give the 95 % interval.
+log-log slope. The spreads add in quadrature with the fits' own tolerance, and with the noise
+interval give the 95 % interval. The severity is the equivalent 10° spall's depth: a defect of
+another shape has another equivalent depth, not an error of it. The TE area, the shape-independent
+size, also carries the shape spread (see :func:`assess`).
 """
 
 from __future__ import annotations
@@ -127,8 +128,8 @@ def te_area_of(defect, config) -> float:
 
 # ---------------------------------------------------------------------------- model-form spread
 # How far a real machine may differ from its configuration (issue 11): the range's end run by
-# :func:`perturbations` and the variance of the parameter's position in its range in units of
-# that end (uniform on [−1, 1]: 1/3; the other stiffness wave, present or not: 1/4).
+# :func:`perturbations`. One run at one end stands for a one-σ change of log power: it also covers
+# an opposite end up to twice as strong (a uniform position in the range has σ = end/√3).
 PARAMETER_RANGES = {
     "mesh stiffness": 0.20,  # ± relative, both meshes
     "stiffness variation": 0.30,  # ± relative
@@ -137,6 +138,7 @@ PARAMETER_RANGES = {
     "stiffness wave": 1.0,  # the other wave (sinusoidal ↔ rectangular), half the time
 }
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
+FIT_TOLERANCE = 0.02  # the fits' own accuracy (their 2 % step), a 95 % half-width in log size
 NOISE_DRAWS = 40  # noisy copies behind the noise part of the interval
 
 
@@ -163,7 +165,7 @@ class SeverityEstimate:
 
 def perturbations(config) -> list[tuple[str, dict[str, Any], float]]:
     """The runs behind the model-form spread: (parameter, configuration overrides at the end of its
-    range in :data:`PARAMETER_RANGES`, variance of its position in units of that end). Parameters
+    range in :data:`PARAMETER_RANGES`, the variance that end stands for, in its units). Parameters
     that cannot act in ``config`` (a stiffness variation of a constant stiffness; a contact ratio
     outside the rectangular wave) are left out."""
     mesh = config.mesh
@@ -173,23 +175,23 @@ def perturbations(config) -> list[tuple[str, dict[str, Any], float]]:
         (
             "mesh stiffness",
             {"mesh.sun_stiffness": mesh.sun_stiffness * up, "mesh.ring_stiffness": mesh.ring_stiffness * up},
-            1 / 3,
+            1.0,
         )
     ]
     damping: dict[str, Any] = {"mesh.damping_ratio": mesh.damping_ratio * r["damping"]}
     for key in ("sun_damping", "ring_damping"):
         if getattr(mesh, key) is not None:
             damping[f"mesh.{key}"] = getattr(mesh, key) * r["damping"]
-    runs.append(("damping", damping, 1 / 3))
+    runs.append(("damping", damping, 1.0))
     if mesh.stiffness_model != "constant" and mesh.stiffness_variation > 0:
         varied = min(mesh.stiffness_variation * (1 + r["stiffness variation"]), 0.95)
-        runs.append(("stiffness variation", {"mesh.stiffness_variation": varied}, 1 / 3))
+        runs.append(("stiffness variation", {"mesh.stiffness_variation": varied}, 1.0))
         other = "rectangular" if mesh.stiffness_model == "sinusoidal" else "sinusoidal"
-        runs.append(("stiffness wave", {"mesh.stiffness_model": other}, 1 / 4))
+        runs.append(("stiffness wave", {"mesh.stiffness_model": other}, 1.0))
     if mesh.stiffness_model == "rectangular":
         eps = [min(crack_width_periods(config, "sun", m) + r["contact ratio"], 1.99) for m in ("sun", "ring")]
         runs.append(
-            ("contact ratio", {"mesh.sun_contact_ratio": eps[0], "mesh.ring_contact_ratio": eps[1]}, 1 / 3)
+            ("contact ratio", {"mesh.sun_contact_ratio": eps[0], "mesh.ring_contact_ratio": eps[1]}, 1.0)
         )
     return runs
 
@@ -201,8 +203,8 @@ def model_spread(base: tuple[float, float], runs: list[tuple[float, float, float
 
     Examples
     --------
-    >>> s, _ = model_spread((1.0, 1.0), [(1.21, 1.0, 1 / 3), (1.0, 1.0, 1 / 3)])
-    >>> round(s, 4) == round(math.log(1.21) / math.sqrt(3), 4)
+    >>> s, _ = model_spread((1.0, 1.0), [(1.21, 1.0, 1.0), (1.0, 1.0, 1.0)])
+    >>> round(s, 6) == round(math.log(1.21), 6)
     True
     """
     total = low = 0.0
@@ -325,6 +327,8 @@ def assess(
         sens[name] = math.log(max(float(ex.sum()), 1e-300) / max(base[0], 1e-300))
         spread_runs.append((float(ex.sum()), float(ex[:, low].sum()), var))
     sd, sd_low = model_spread(base, spread_runs)
+    fit = 2 * FIT_TOLERANCE / Z95  # in log power, as sd
+    sd, sd_low = math.hypot(sd, fit), math.hypot(sd_low, fit)
     interval = widen(depth, noise, sd / 2)
     crack = None
     if loss is not None:
