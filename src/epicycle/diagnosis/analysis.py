@@ -21,7 +21,7 @@ from epicycle.diagnosis.lines import (
 )
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.speed import estimate_carrier_hz
-from epicycle.diagnosis.thresholds import noise_shape, null_thresholds
+from epicycle.diagnosis.thresholds import null_thresholds
 from epicycle.errors import DataError
 from epicycle.signal import psd
 
@@ -175,9 +175,8 @@ def analyse(
                 chans[k], x, rate, f_m, excess, recording.carrier_angle, gs.ring_teeth
             )
     if thresholds is None:
-        shapes = [noise_shape(spectra[k][1]) for k in dec]
         thresholds, own_thresholds = null_thresholds(
-            n, rate, families, ff, resolution, shapes, settings, masks
+            n, rate, families, ff, resolution, len(dec), settings, masks
         )
     else:
         own_thresholds = None
