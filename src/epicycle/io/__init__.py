@@ -1,0 +1,40 @@
+"""Reading input data files and writing results safely.
+
+Data files are read with pandas/pyarrow only (never pickle or eval). Every problem is reported as a
+:class:`~epicycle.errors.DataError` that names the file, the column and, where it applies, the row.
+Results are written to a temporary file in the target folder and renamed into place, so an
+interrupted write never leaves a half-written file behind. Modules: :mod:`.files` (safe writing,
+tables with metadata), :mod:`.records` (measured records), :mod:`.inputs` (a model's data files).
+"""
+
+from epicycle.io.files import (
+    atomic_write,
+    check_writable,
+    read_table_with_metadata,
+    write_table_with_metadata,
+)
+from epicycle.io.inputs import (
+    ModelInputs,
+    check_series,
+    read_model_inputs,
+    read_profile,
+    read_set_point_series,
+    read_torque_series,
+)
+from epicycle.io.records import Recording, read_columns, read_recording
+
+__all__ = [
+    "ModelInputs",
+    "Recording",
+    "atomic_write",
+    "check_series",
+    "check_writable",
+    "read_columns",
+    "read_model_inputs",
+    "read_profile",
+    "read_recording",
+    "read_set_point_series",
+    "read_table_with_metadata",
+    "read_torque_series",
+    "write_table_with_metadata",
+]
