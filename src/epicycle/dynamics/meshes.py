@@ -14,6 +14,8 @@ function called per mesh, returning its ten results, made the right-hand side 25
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from epicycle.dynamics.layout import (
@@ -103,6 +105,12 @@ def planet_meshes(p, y, dy, out, t, n, th_c, w_c, th_s, th_r, x_s, v_s, x_r, v_r
         count_r = zr * (th_c + psi - th_r) / TWO_PI
         count_p = zp * (th_c + psi - th_n) / TWO_PI
         rate_p = zp * (w_c - w_n) / TWO_PI
+        # the assembled planet's teeth: each meets its sun (ring) mesh at the same phase of that
+        # mesh's cycle on every planet (epicycle.gears.geometry.planet_tooth_offsets)
+        off_r = p[off_gr + j] - zp * psi / TWO_PI
+        off_r -= math.floor(off_r + 0.5)
+        off_s = -p[off_gs + j] - zp * psi / TWO_PI - off_r
+        off_s = off_r + off_s - math.floor(off_s + 0.5)
         fn_extra = 0.0  # reaction of the mesh geometry on the planet's rotation
         for ring in (False, True):
             if ring:
@@ -113,7 +121,7 @@ def planet_meshes(p, y, dy, out, t, n, th_c, w_c, th_s, th_r, x_s, v_s, x_r, v_r
                 x, v, k_mean, damping, duty = x_s + x_n, v_s + v_n, p[P_KS], p[P_DS], p[P_DUTY_S]
             k, dk = stiffness(cyc, 1.0, k_mean, kmodel, kvar, kphase, duty, width)
             e, de_c, de_g, de_p, de_t, ls, ls_g, ls_p = defect_errors(
-                p, off_def, n_def, j, ring, cyc, count, count_p, t
+                p, off_def, n_def, j, ring, cyc, count, count_p + (off_r if ring else off_s), t
             )
             dk_c = dk * (1.0 - ls)  # ∂k/∂cycle, ∂k/∂count and ∂k/∂c_n with the defects' loss
             dk_g = -k * ls_g

@@ -22,9 +22,12 @@ it. With ``ψ_n`` the position of planet n and absolute angles θ:
 
 * sun tooth k meets planet n when ``Z_s·(θ_s − θ_c − ψ_n)/2π ≡ −k (mod Z_s)``;
 * ring tooth k meets planet n when ``Z_r·(θ_c + ψ_n − θ_r)/2π ≡ k (mod Z_r)``;
-* planet tooth k meets the ring when ``c_n = Z_p·(θ_c + ψ_n − θ_n)/2π ≡ k (mod Z_p)`` and the sun half
-  a planet revolution later or earlier, ``c_n + Z_p/2 ≡ k``: the two contacts are on opposite sides
-  of the planet and on opposite flanks of its teeth, so a one-flank spall shows in one mesh only.
+* planet tooth k meets the ring when ``c_n = Z_p·(θ_c + ψ_n − θ_n)/2π + δ_rn ≡ k (mod Z_p)`` and the
+  sun half a planet revolution later or earlier, ``c_n + Z_p/2 + δ_sn − δ_rn ≡ k``: the two contacts
+  are on opposite sides of the planet and on opposite flanks of its teeth, so a one-flank spall shows
+  in one mesh only. δ is the assembled planet's orientation
+  (:func:`epicycle.gears.geometry.planet_tooth_offsets`, added by the kernel): each planet's teeth
+  meet its meshes at the same phase of those meshes' cycles as planet 1's teeth meet its own.
 
 A sun defect therefore repeats at ``N·f_m/Z_s``, a planet defect at ``f_m/Z_p`` (one flank) or
 ``2·f_m/Z_p`` (both), a ring defect at ``N·f_c`` (physics-notes §6).

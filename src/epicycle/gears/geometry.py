@@ -255,3 +255,81 @@ def mesh_phases(gs: GearSetLike, in_phase: bool = False) -> tuple[np.ndarray, np
     gamma_s[np.isclose(gamma_s, 1.0, atol=1e-9)] = 0.0
     gamma_r[np.isclose(gamma_r, 1.0, atol=1e-9)] = 0.0
     return gamma_s, gamma_r
+
+
+def planet_tooth_offsets(gs: GearSetLike, in_phase: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Orientation of each assembled planet's teeth at its sun and ring contacts, in teeth.
+
+    A planet's teeth must mesh with the sun and the ring: a tooth of planet n meets each mesh at the
+    same phase of that mesh's cycle as a tooth of planet 1 does. Against the geometric count
+    ``Z_p·(θ_c + ψ_n − θ_n)/2π`` (planet angles zero at the start) this needs the offsets
+    ``δ_rn ≡ γ_rn − Z_p·ψ_n/2π`` (ring contact) and ``δ_sn ≡ −γ_sn − Z_p·ψ_n/2π`` (sun contact), mod 1,
+    with :func:`mesh_phases` γ. δ_rn is taken in [−½, ½) and δ_sn nearest to it: for a set that
+    can be assembled (``(Z_s + Z_r)·ψ_n/2π`` whole) the two are one orientation of the planet; for
+    one that cannot, each contact keeps its own mesh's phase.
+
+    Returns
+    -------
+    delta_sun, delta_ring : ndarray
+        Offsets per planet, teeth (planet 1: 0).
+
+    Examples
+    --------
+    >>> from epicycle.config import load_preset
+    >>> ds, dr = planet_tooth_offsets(load_preset("paper").gear_set)   # 18/34/87
+    >>> [round(float(x), 4) for x in dr], bool(np.allclose(ds, dr))
+    ([0.0, -0.3333, 0.3333], True)
+    """
+    gamma_s, gamma_r = mesh_phases(gs, in_phase)
+    turn = gs.planet_teeth * np.asarray(planet_positions(gs)) / (2 * np.pi)
+    d_r = gamma_r - turn
+    d_r = d_r - np.floor(d_r + 0.5)
+    d_s = -gamma_s - turn - d_r
+    return d_r + d_s - np.floor(d_s + 0.5), d_r
+
+
+def planet_tooth_count(
+    gs: GearSetLike, carrier_angle, planet: int, flank: str, in_phase: bool = False
+) -> np.ndarray:
+    """Which tooth of a planet faces its sun or ring contact at a carrier angle (rigid motion).
+
+    Tooth k (from 1) of planet n meets the mesh of ``flank`` ("sun" or "ring") when the count is
+    ``k − 1`` (mod Z_p): ``Z_r·θ_c/2π + Z_p·ψ_n/2π + δ_n`` at the ring contact and ``Z_p/2`` more
+    at the sun contact (half a planet turn away, the opposite flank), δ from
+    :func:`planet_tooth_offsets`; θ_c is the carrier angle against the fixed ring, zero when planet 1
+    stands at ψ = 0. Against the mesh clock ``Z_r·θ_c/2π`` planet n's teeth thus engage at the
+    mesh phase ``−γ_rn`` on the ring flank and ``γ_sn − Z_p/2`` on the sun flank (mod 1): the
+    planets differ in their impacts' mesh phase only where their meshes differ in phase.
+
+    Parameters
+    ----------
+    gs : GearSetLike
+    carrier_angle : array_like
+        Carrier angle, rad.
+    planet : int
+        Planet number, from 1.
+    flank : {"sun", "ring"}
+    in_phase : bool
+        Meshes taken in phase (``mesh.phasing = "in_phase"``).
+
+    Returns
+    -------
+    ndarray
+        The count, teeth (not reduced mod Z_p).
+
+    Examples
+    --------
+    >>> from epicycle.config import load_preset
+    >>> gs = load_preset("nrel-5mw").gear_set                      # 19/17/56
+    >>> [round(float(planet_tooth_count(gs, 0.0, n, "ring")) % 1, 4) for n in (1, 2, 3)]
+    [0.0, 0.6667, 0.3333]
+    """
+    if flank not in ("sun", "ring"):
+        raise ValueError(f"flank must be 'sun' or 'ring', not {flank!r}")
+    d_s, d_r = planet_tooth_offsets(gs, in_phase)
+    psi = planet_positions(gs)[planet - 1]
+    count = gs.ring_teeth * np.asarray(carrier_angle, dtype=float) / (2 * np.pi)
+    count = count + gs.planet_teeth * psi / (2 * np.pi)
+    if flank == "sun":
+        return count + 0.5 * gs.planet_teeth + d_s[planet - 1]
+    return count + d_r[planet - 1]
