@@ -166,6 +166,14 @@ def parameters(cfg) -> dict:
         g_sun = np.mod(zs * psi / TWO_PI, 1.0)
         g_ring = np.mod(zr * psi / TWO_PI, 1.0)
     offset = np.concatenate([-g_sun, g_ring - mesh.sun_ring_phase])
+    # the assembled planets' teeth: planet n's tooth count at each contact is shifted so that it
+    # keeps the phase of that contact's mesh cycle that planet 1's count keeps (nearest shift at the
+    # ring, the sun's nearest to it)
+    turn = zp * psi / TWO_PI
+    at_ring = g_ring - turn - np.floor(g_ring - turn + 0.5)
+    at_sun = -g_sun - turn - at_ring
+    at_sun = at_ring + at_sun - np.floor(at_sun + 0.5)
+    orientation = np.concatenate([at_sun, at_ring])
     # gradients, per unit of q, of the mesh cycle Z_s·(θ_s − θ_c)/2π and Z_r·(θ_c − θ_r)/2π
     grad_cycle = np.zeros((2 * n, size))
     grad_cycle[:n, 1] = zs / (TWO_PI * geo["r_bs"])
@@ -211,6 +219,7 @@ def parameters(cfg) -> dict:
         time_phase=cfg.model.mesh_phase == "time",
         f_mesh=f_mesh,
         psi=psi,
+        orientation=orientation,
         z=(zs, zp, zr),
         sinus=sinus,
         local=local,
@@ -328,7 +337,7 @@ def make_rhs(cfg):
     n, geo, mass, b = P["n"], P["geo"], P["mass"], P["b"]
     c_s, c_r, r_c, r_bs, r_bp = geo["c_s"], geo["c_r"], geo["r_c"], geo["r_bs"], geo["r_bp"]
     zs, zp, zr = P["z"]
-    psi = P["psi"]
+    psi, orientation = P["psi"], P["orientation"]
     damping, offset, g_cyc = P["damping"], P["offset"], P["grad_cycle"]
     time_phase, f_mesh = P["time_phase"], P["f_mesh"]
     motor, gen, ctrl = P["motor"], P["gen"], P["ctrl"]
@@ -377,8 +386,8 @@ def make_rhs(cfg):
                 pos = _wrap(zs * (th_s - th_c - psi[j]) / TWO_PI + d["tooth"], d["z"])
             elif d["gear"] == "ring":  # ring tooth k at Z_r(θ_c + ψ_n − θ_r)/2π ≡ k
                 pos = _wrap(zr * (th_c + psi[j]) / TWO_PI - d["tooth"], d["z"])
-            else:  # planet tooth k: c_n ≡ k at the ring, c_n + Z_p/2 ≡ k at the sun
-                c_n = zp * (th_c + psi[j] - th_n[j]) / TWO_PI
+            else:  # planet tooth k: c_n ≡ k at the ring, c_n + Z_p/2 ≡ k at the sun (as assembled)
+                c_n = zp * (th_c + psi[j] - th_n[j]) / TWO_PI + orientation[np.flatnonzero(m)]
                 half = np.where(np.flatnonzero(m) < n, 0.5 * zp, 0.0)
                 pos = _wrap(c_n + half - d["tooth"], d["z"])
             win, dwin = _window(pos, d["width"])
