@@ -85,11 +85,11 @@ def test_detects_locates_and_sizes(paper, defect):
     excess = [analyse(noisy(run, rng), paper, **given)["excess"][res.location] for _ in range(20)]
     spread = np.ptp(np.quantile(np.sqrt(np.asarray(excess) / np.mean(excess)), [0.025, 0.975]))
     assert 0.5 < ((hi - lo) / res.severity) / spread < 1.5, ((hi - lo) / res.severity, spread)
-    # 34 planet teeth, 3 planets: impacts at distinct mesh phases; without a carrier angle the
-    # diagnosis cannot resolve them and says so
+    # 18 sun and 87 ring teeth, 3 planets: the meshes are in phase, so a planet's impacts strike at
+    # the same mesh phase whichever planet it is, and the diagnosis says it cannot tell
     assert res.planet is None
     if defect.gear == "planet":
-        assert "needs a carrier angle" in res.planet_reason
+        assert "cannot tell the planets apart" in res.planet_reason
     else:
         assert res.planet_reason == f"not applicable: the defect is located on the {defect.gear}"
     assert {"detected", "location", "planet", "severity", "severity_interval", "indicators"} <= set(
@@ -101,19 +101,32 @@ def test_planet_identifiability_statement(paper):
     from epicycle.diagnosis.planets import planet_reason
 
     rec = Recording("r", 1000.0, {"generator_current": np.zeros(8)})
-    assert "0.333, 0.667" in planet_reason(paper, rec)
+    sequential = paper.with_overrides(SEQUENTIAL)
+    assert "0, 0.333, 0.667" in planet_reason(sequential, rec)
+    assert "needs a carrier angle" in planet_reason(sequential, rec)
     same = paper.with_overrides(
         {"gear_set.planet_teeth": 33, "gear_set.ring_teeth": 84, "gear_set.strict": False}
     )
     assert "cannot tell the planets apart" in planet_reason(same, rec)
+    assert "cannot tell the planets apart" in planet_reason(paper, rec)  # 18/34/87: in phase too
 
 
-@pytest.mark.parametrize(("planet", "tooth"), [(2, 11), (3, 20)])
+# the paper rig with 19/17/56 teeth: its planets mesh a third of a mesh period apart
+SEQUENTIAL = {
+    "gear_set.sun_teeth": 19,
+    "gear_set.planet_teeth": 17,
+    "gear_set.ring_teeth": 56,
+    "gear_set.strict": False,
+}
+
+
+@pytest.mark.parametrize(("planet", "tooth"), [(2, 11), (3, 15)])
 def test_planet_identified_with_a_carrier_angle(paper, planet, tooth):
+    sequential = paper.with_overrides(SEQUENTIAL)
     spall = Spall(gear="planet", planet=planet, tooth=tooth, depth=25e-6)
-    run = simulate(paper.with_defects(spall), 40.0, 4000.0)
+    run = simulate(sequential.with_defects(spall), 40.0, 4000.0)
     rec = noisy(run, np.random.default_rng(planet))
-    res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), paper)
+    res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), sequential)
     assert res.location == "planet" and res.planet == planet
     assert res.planet_reason.startswith("identified from the mesh phase")
 

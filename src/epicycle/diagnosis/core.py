@@ -111,7 +111,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
             planet, reason = identify_planet_from_vibration(full, at_speed, averages)
         elif identifiable and size is not None and recording.carrier_angle is not None:
-            planet, reason = identify_planet(recording, at_speed, size, sim_duration, sim_fs, chans)
+            planet, reason = identify_planet(recording, at_speed, size, chans)
     return DiagnosisResult(
         detected=detected,
         location=location,

@@ -1,5 +1,6 @@
-"""Which planet: from the currents' mesh phase (with a carrier angle) or from a ring-mounted
-transducer's windowed averages (McFadden), and why a planet is not named otherwise."""
+"""Which planet: from the currents' mesh phase (with a carrier angle,
+:mod:`~epicycle.diagnosis.planet_phase`) or from a ring-mounted transducer's windowed averages
+(McFadden), and why a planet is not named otherwise."""
 
 from __future__ import annotations
 
@@ -8,25 +9,30 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from epicycle.diagnosis.severity import equivalent_spall, simulated_recording
+from epicycle.diagnosis.planet_phase import identify_planet_by_phase, planet_delays
 
 SAMPLES_PER_TOOTH = 16  # angle resolution of the synchronous averages over a planet's turn
 PLANET_RATIO = 1.3  # windowed-average RMS of the named planet over the next one
 MIN_PLANET_TURNS = 8  # planet turns relative to the carrier for the windowed averages
-MIN_CORRELATION = 0.5  # the named planet's signature correlation with the model's ...
-MIN_CORRELATION_LEAD = 0.15  # ... and its lead over the next planet's
+
+
+def impact_phases(config) -> np.ndarray:
+    """Mesh phase (periods, in [0, 1)) at which each planet's teeth meet the sun (column 0) and
+    the ring (column 1), relative to planet 1's (:func:`epicycle.gears.geometry.planet_tooth_count`):
+    the only thing in the currents that tells the planets apart."""
+    phases = np.mod(-planet_delays(config), 1.0)
+    phases[np.isclose(phases, 1.0, atol=1e-9) | np.isclose(phases, 0.0, atol=1e-9)] = 0.0
+    return phases
 
 
 def planet_reason(config, recording) -> str:
     """Why the planet is or is not named (see docs/diagnosis.md).
 
-    A tooth of planet n meets the sun when ``c_n + Z_p/2`` is that tooth's number; in rigid motion
-    ``c_n = Z_r·θ_c/2π + Z_p·ψ_n/2π``, so against the mesh clock ``Z_r·θ_c/2π`` planet n's impacts
-    fall at the mesh phase ``−Z_p·ψ_n/2π (mod 1)``. The currents see every planet through the same
-    shafts, so that phase is the only thing that tells the planets apart.
+    The currents see every planet through the same shafts; a tooth of planet n meets its meshes
+    at the same phase of *its own* mesh cycles as planet 1's teeth do of theirs, so against planet
+    1 its impacts are delayed by its mesh phase (:func:`impact_phases`). Planets whose meshes are
+    in phase (equal spacing with N dividing Z_s and Z_r) cannot be told apart by the currents.
     """
-    from epicycle.gears.geometry import planet_positions
-
     gs = config.gear_set
     if gs.n_planets == 1:
         return "the set has one planet"
@@ -35,25 +41,24 @@ def planet_reason(config, recording) -> str:
             "not identified: a ring-mounted transducer hears each planet loudest as it passes; the "
             "signature did not single one out, so it does not name a planet"
         )
-    phases = sorted(
-        {round((gs.planet_teeth * psi / (2 * math.pi)) % 1.0, 9) % 1.0 for psi in planet_positions(gs)}
-    )
-    if len(phases) == 1:
+    phases = impact_phases(config)
+    sun, ring = (", ".join(f"{x:.3g}" for x in phases[:, i]) for i in (0, 1))
+    if all(len(set(np.round(phases[:, i], 9))) == 1 for i in (0, 1)):
         return (
-            f"not identifiable: Z_p = {gs.planet_teeth} is a multiple of N = {gs.n_planets} "
-            "for these positions, so a defect on any planet meets the sun at the same mesh phase "
-            "and the currents cannot tell the planets apart"
+            f"not identifiable: the planets' meshes are in phase (Z_s = {gs.sun_teeth}, "
+            f"Z_r = {gs.ring_teeth}, N = {gs.n_planets} at these positions), so a defect on any planet "
+            "strikes at the same mesh phase and the currents cannot tell the planets apart"
         )
-    offsets = ", ".join(f"{x:.3g}" for x in phases)
+    offsets = f"mesh phases relative to planet 1: {sun} on the sun flank, {ring} on the ring flank"
     if recording.carrier_angle is None:
         return (
-            f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
-            "of a mesh period); resolving it needs a carrier angle (tacho, with its offset to planet 1: "
+            f"not identified: the planets' impacts differ only in their mesh phase ({offsets}); "
+            "resolving it needs a carrier angle (tacho, with its offset to planet 1: "
             "planet1_angle_deg), which this record lacks, so it does not name a planet"
         )
     return (
-        f"not identified: the planets' impacts differ only in their mesh phase (offsets {offsets} "
-        "of a mesh period); the signature did not single one out, so it does not name a planet"
+        f"not identified: the planets' impacts differ only in their mesh phase ({offsets}); "
+        "the signature did not single one out, so it does not name a planet"
     )
 
 
@@ -155,63 +160,8 @@ def identify_planet_from_vibration(
     )
 
 
-def folded_currents(recording, config) -> np.ndarray:
-    """The currents averaged synchronously over one planet-tooth cycle (Z_p mesh periods of the
-    carrier-angle mesh clock ``Z_r·θ_c/2π``), mesh harmonics and DC removed, each channel scaled
-    to unit RMS and concatenated."""
-    from epicycle.signal import tsa
-
-    gs = config.gear_set
-    angle = recording.carrier_angle * gs.ring_teeth / gs.planet_teeth
-    parts = []
-    for x in recording.channels.values():
-        if np.ptp(x) == 0:
-            continue
-        ta = tsa(x, angle, samples_per_rev=SAMPLES_PER_TOOTH * gs.planet_teeth)
-        spec = np.fft.rfft(ta - ta.mean())
-        spec[:: gs.planet_teeth] = 0.0  # the mesh harmonics are the same for every planet
-        y = np.fft.irfft(spec, n=ta.size)
-        parts.append(y / (np.sqrt(np.mean(y * y)) or 1.0))
-    return np.concatenate(parts)
-
-
-def best_shifted_correlation(measured: np.ndarray, model: np.ndarray, planet_teeth: int) -> float:
-    """The largest correlation coefficient (uncentred) of ``measured`` with ``model`` shifted by
-    whole teeth, each channel's segment (``SAMPLES_PER_TOOTH·Z_p`` samples) shifted alike."""
-    per = SAMPLES_PER_TOOTH
-    length = per * planet_teeth
-    best = -1.0
-    for k in range(planet_teeth):  # the tooth number is unknown: whole mesh periods
-        shifted = np.concatenate(
-            [np.roll(model[i : i + length], k * per) for i in range(0, model.size, length)]
-        )
-        corr = np.dot(measured, shifted) / (np.linalg.norm(measured) * np.linalg.norm(shifted))
-        best = max(best, float(corr))
-    return best
-
-
-def identify_planet(
-    recording, at_speed, depth: float, duration: float, fs: float, chans: Sequence[str]
-) -> tuple[int | None, str]:
-    """Which planet: match the measured folded signature to the model's with the equivalent spall
-    of ``depth`` on each planet, over every whole-tooth shift; named only when one planet clearly
-    fits best (correlation above ``MIN_CORRELATION`` and ``MIN_CORRELATION_LEAD`` above the next)."""
-    gs = at_speed.gear_set
-    measured = folded_currents(recording, at_speed)
-    scores = {}
-    for n in range(1, gs.n_planets + 1):
-        defective = equivalent_spall(at_speed, "planet", depth, planet=n)
-        run = simulated_recording(defective, max(duration, recording.duration), fs, chans)
-        scores[n] = best_shifted_correlation(measured, folded_currents(run, at_speed), gs.planet_teeth)
-    ranked = sorted(scores, key=scores.get, reverse=True)
-    top, second = scores[ranked[0]], scores[ranked[1]]
-    text = ", ".join(f"planet {n}: {scores[n]:.2f}" for n in sorted(scores))
-    if top > MIN_CORRELATION and top - second > MIN_CORRELATION_LEAD:
-        return ranked[0], (
-            f"identified from the mesh phase of the impacts (correlation with the model's "
-            f"signature per planet: {text})"
-        )
-    return None, (
-        f"not identified: the mesh phase of the impacts does not single out one planet "
-        f"(correlation per planet: {text}); it does not guess"
-    )
+def identify_planet(recording, at_speed, depth: float, chans: Sequence[str]) -> tuple[int | None, str]:
+    """Which planet, from the mesh phase of the impacts in the currents (needs the carrier angle):
+    :func:`epicycle.diagnosis.planet_phase.identify_planet_by_phase` with the equivalent spall of
+    ``depth`` as the model's template."""
+    return identify_planet_by_phase(recording, at_speed, depth, chans)
