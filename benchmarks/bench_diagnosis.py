@@ -5,6 +5,9 @@
     python benchmarks/bench_diagnosis.py --vibration --locations planet --cases 24 --healthy 24 --duration 30
     python benchmarks/bench_diagnosis.py --set gear_set.planet_teeth=33 --set gear_set.ring_teeth=84 \
         --set gear_set.strict=false --cases 24 --healthy 24   # N divides Z_p: shared lines
+    python benchmarks/bench_diagnosis.py --tacho --locations planet --flanks sun,ring,both \
+        --planet-um 5,40 --set gear_set.sun_teeth=19 --set gear_set.planet_teeth=17 \
+        --set gear_set.ring_teeth=56 --set gear_set.strict=false --cases 24 --healthy 0
 
 Held-out cases use seeds 10 000 and up, which no test or tuning uses: random location (sun,
 planet, ring), tooth and planet, spall depth log-uniform in a range above the detection limit that
@@ -14,6 +17,10 @@ localisation rate, share of severities within ±25 %, false alarms on healthy ca
 wall time of one diagnosis (severity fit included) against the time to simulate the record. With
 --vibration the records also carry the ring transducer's vibration (20 dB) and the carrier angle,
 and the located planet cases report whether the planet was named right, wrong, or not at all.
+With --tacho the records carry the carrier angle only (no vibration): the planet is named from the
+currents' mesh phase, which needs planets whose meshes are not in phase (the paper's 18/87 teeth
+are: use --set to change the tooth counts); --flanks draws the damaged flank of a planet pit and
+--planet-um the planet pits' depth range.
 """
 
 from __future__ import annotations
@@ -38,29 +45,34 @@ from epicycle.io import Recording  # noqa: E402
 RANGES = {"sun": (2e-6, 6e-6), "planet": (16e-6, 40e-6), "ring": (16e-6, 40e-6)}
 
 
-def case(rng: np.random.Generator, base, defect: bool, duration: float, fs: float, locations, vibration):
+def case(
+    rng: np.random.Generator, base, defect: bool, duration: float, fs: float, locations, vibration, options
+):
     speed = base.controller.set_point * rng.uniform(0.9, 1.1)
     cfg = base.with_overrides({"controller.set_point": speed})
     truth = None
     if defect:
         loc = str(rng.choice(locations))
-        depth = float(np.exp(rng.uniform(*np.log(RANGES[loc]))))
+        depth = float(np.exp(rng.uniform(*np.log(options.get(loc, RANGES[loc])))))
         gs = base.gear_set
         z = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[loc]
         tooth = int(rng.integers(1, z + 1))
-        spall = (
-            Spall(gear="planet", planet=int(rng.integers(1, 4)), tooth=tooth, depth=depth)
-            if loc == "planet"
-            else Spall(gear=loc, tooth=tooth, depth=depth)
-        )
+        if loc == "planet":
+            flanks = options["flanks"]
+            flank = flanks[0] if len(flanks) == 1 else str(rng.choice(flanks))  # one draw fewer
+            spall = Spall(
+                gear="planet", planet=int(rng.integers(1, 4)), tooth=tooth, depth=depth, flank=flank
+            )
+        else:
+            spall = Spall(gear=loc, tooth=tooth, depth=depth)
         cfg = cfg.with_defects(spall)
-        truth = (loc, depth, spall.planet)
+        truth = (loc, depth, spall.planet, spall.flank)
     t0 = time.perf_counter()
     res = simulate(cfg, duration, fs)
     sim_time = time.perf_counter() - t0
     names = ("motor_current", "generator_current") + (("vibration",) if vibration else ())
     ch = {k: res[k] + rng.normal(scale=np.std(res[k]) / 10, size=res[k].size) for k in names}
-    angle = res["carrier_angle"] if vibration else None
+    angle = res["carrier_angle"] if vibration or options["tacho"] else None
     return Recording("held-out", res.fs, ch, angle), truth, sim_time
 
 
@@ -77,9 +89,19 @@ def main() -> None:
         help="add the ring transducer's vibration channel and the carrier angle (planet identification)",
     )
     ap.add_argument(
+        "--tacho",
+        action="store_true",
+        help="give the carrier angle (a tacho) without the vibration channel: the planet from the currents",
+    )
+    ap.add_argument("--flanks", default="sun", help="flanks a planet pit is drawn on (sun, ring, both)")
+    ap.add_argument("--planet-um", default=None, help="planet pit depth range, µm (default 16,40)")
+    ap.add_argument(
         "--set", action="append", default=[], metavar="FIELD=VALUE", help="override the paper preset"
     )
     args = ap.parse_args()
+    options = {"tacho": args.tacho, "flanks": args.flanks.split(",")}
+    if args.planet_um:
+        options["planet"] = tuple(float(x) * 1e-6 for x in args.planet_um.split(","))
     locations = args.locations.split(",")
     overrides = dict(item.split("=", 1) for item in args.set)
     base = load_preset("paper", {"solver.initial_state": "operating_point", **overrides})
@@ -90,7 +112,9 @@ def main() -> None:
     kinds = [True] * args.cases + [False] * args.healthy
     rng.shuffle(kinds)
     for i, defect in enumerate(kinds):
-        rec, truth, sim_time = case(rng, base, defect, args.duration, args.fs, locations, args.vibration)
+        rec, truth, sim_time = case(
+            rng, base, defect, args.duration, args.fs, locations, args.vibration, options
+        )
         t0 = time.perf_counter()
         res = diagnose(rec, base)
         times.append(time.perf_counter() - t0)
@@ -108,7 +132,11 @@ def main() -> None:
             print(
                 f"case {i:3d}: {truth[0]:6s} {truth[1] * 1e6:6.2f} µm -> "
                 f"{res.location or 'none':6s} {res.severity * 1e6 if res.severity else float('nan'):6.2f} µm"
-                + (f", planet {truth[2]} -> {res.planet or 'none'}" if truth[0] == "planet" else "")
+                + (
+                    f", planet {truth[2]} ({truth[3]}) -> {res.planet or 'none'}"
+                    if truth[0] == "planet"
+                    else ""
+                )
                 + f"  ({times[-1]:.1f} s)",
                 flush=True,
             )
@@ -121,7 +149,13 @@ def main() -> None:
             )
     n, nh = args.cases, args.healthy
     print()
-    extra = ", with vibration and carrier angle" if args.vibration else ""
+    extra = (
+        ", with vibration and carrier angle"
+        if args.vibration
+        else ", with the carrier angle (tacho)"
+        if args.tacho
+        else ""
+    )
     print(f"records: {args.duration:g} s at {args.fs:g} Hz, 20 dB SNR, speed ±10 %{extra}")
     print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
     print(
@@ -135,10 +169,11 @@ def main() -> None:
             f"planet named (located planet cases): right {named['right']}, wrong {named['wrong']}, "
             f"abstained {named['abstained']}"
         )
-    print(
-        f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
-        "designed false-alarm rate 1 %)"
-    )
+    if nh:
+        print(
+            f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
+            "designed false-alarm rate 1 %)"
+        )
     print(
         f"diagnosis wall time: median {statistics.median(times):.1f} s, max {max(times):.1f} s "
         f"(target < 30 s); simulating the record took {statistics.median(sims):.1f} s "

@@ -27,7 +27,8 @@ Method (every step is a stated convention):
    comb reaches (:func:`~epicycle.diagnosis.lines.exclusive_lines`), with thresholds from the same
    Monte Carlo. Which planet (:mod:`~epicycle.diagnosis.planets`): reported only when identifiable.
    The currents see the planets through the same shafts and tell them apart only by the mesh phase
-   of their impacts (needs a carrier angle, and N not dividing Z_p); a ``vibration`` channel from a
+   of their impacts (needs a carrier angle, and planets whose meshes are not in phase:
+   :mod:`~epicycle.diagnosis.planet_phase`); a ``vibration`` channel from a
    transducer on the ring, with a carrier angle, tells them apart by position (McFadden's windowed
    averages, weighted medians over the turns). Otherwise the report says why it cannot tell.
 6. **Severity** (:mod:`~epicycle.diagnosis.severity`). A model-based inverse (in the spirit of Park

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import median_filter
+from scipy.signal import butter, sosfiltfilt
 
 from epicycle.config import Spall
 from epicycle.gears.geometry import planet_tooth_count
@@ -51,6 +52,7 @@ SUB_BINS = 8  # points per bin averaged when a template is binned
 MIN_CYCLES = 6  # whole planet-tooth cycles the record must cover
 MODEL_ERROR = 0.3  # relative error of the model's signature per order, counted as noise
 NOISE_ORDERS = 5  # orders over which the noise of the average is smoothed
+HIGH_PASS = 0.5  # high-pass corner of the currents, times the lowest planet-tooth cycle rate
 MIN_SIGNATURE = 25.0  # noise units the best hypothesis must explain
 MIN_LOG_LIKELIHOOD = 8.0  # its lead over every other planet's best, natural log
 FLANKS = ("sun", "ring")
@@ -110,26 +112,36 @@ def tooth_cycle_averages(
     return out.reshape(last - first, bins)
 
 
-def without_slow_part(averages: np.ndarray) -> np.ndarray:
-    """The single cycles' averages without what varies slowly across them: each cycle's mean,
-    interpolated between the cycles' centres by a cubic spline, is subtracted bin by bin. A part
-    that repeats with the cycle has the same mean in every cycle and loses only its DC; a slow
-    drift (a speed or load that varies) would otherwise leave its mean slope in the average, a
-    sawtooth over the cycle with lines at every order.
+def without_slow_parts(averages: np.ndarray, planet_teeth: int) -> np.ndarray:
+    """The single cycles' averages without the mesh-synchronous part and what modulates it slowly:
+    each cycle's mean and mesh harmonics (orders ``l·Z_p``, complex amplitudes), interpolated
+    between the cycles' centres by cubic splines, are subtracted bin by bin.
+
+    A part that repeats with the cycle keeps its other orders untouched. A speed or load that
+    varies would otherwise leave its mean slope in the average (a sawtooth over the cycle, with
+    lines at every order) and the slow change of the mesh ripple's amplitude within a cycle
+    (lines beside every mesh harmonic).
 
     Examples
     --------
-    >>> bins = np.arange(40) / 8                                 # 5 cycles of 8 bins
-    >>> ramp = 0.3 * (bins + 1 / 16) + np.cos(2 * np.pi * bins)  # drift + a synchronous part
-    >>> out = without_slow_part(ramp.reshape(5, 8))
-    >>> bool(np.allclose(out, np.cos(2 * np.pi * bins).reshape(5, 8)))
+    >>> x = (np.arange(5 * 32) + 0.5) / 32                      # 5 cycles of 32 bins, Z_p = 2
+    >>> drift = 0.3 * x * (1 + np.cos(2 * np.pi * 2 * x))        # a drift and a modulated mesh
+    >>> planet = np.cos(2 * np.pi * x) + 0.2 * np.sin(2 * np.pi * 3 * x)   # a planet's tooth
+    >>> out = np.fft.rfft(without_slow_parts((drift + planet).reshape(5, 32), 2), axis=1)
+    >>> bool(np.allclose(out[:, 1::2], np.fft.rfft(planet.reshape(5, 32), axis=1)[:, 1::2]))
     True
     """
     cycles, bins = averages.shape
-    centres = np.arange(cycles) + 0.5
+    spectra = np.fft.rfft(averages, axis=1)
+    mesh = np.arange(0, spectra.shape[1], planet_teeth)
+    if cycles < 2:
+        spectra[:, mesh] = 0.0
+        return np.fft.irfft(spectra, n=bins, axis=1)
     where = np.arange(cycles)[:, None] + (np.arange(bins)[None, :] + 0.5) / bins
-    slow = CubicSpline(centres, averages.mean(axis=1))(where) if cycles > 1 else averages.mean()
-    return averages - slow
+    amplitude = CubicSpline(np.arange(cycles) + 0.5, spectra[:, mesh], axis=0)(where)
+    weight = np.where((mesh == 0) | (2 * mesh == bins), 1.0, 2.0) / bins
+    carrier = np.exp(2j * np.pi * np.outer(np.arange(bins), mesh) / bins)
+    return averages - np.real(np.sum(amplitude * (weight * carrier)[None, :, :], axis=2))
 
 
 def cycle_orders(planet_teeth: int, per_tooth: int = SAMPLES_PER_TOOTH) -> np.ndarray:
@@ -177,15 +189,27 @@ class PlanetFit:
 
 def measured_spectra(recording, gs) -> tuple[np.ndarray, np.ndarray]:
     """Each current channel's synchronous average as spectra at :func:`cycle_orders`
-    (channels × orders), and the noise of each: the standard error of the mean of the single
+    (channels × orders), and the noise of each.
+
+    The channel is first high-passed (4th-order Butterworth, forward and backward) at
+    ``HIGH_PASS`` times the lowest cycle rate of the record: a speed varying by ±20 % moves the
+    currents by as much, a thousand times the defect's signature, and what a spline through the
+    cycles' means leaves of it would otherwise stay in the average. The noise is the standard
+    error of the mean of the single
     cycles' spectra, smoothed over ``NOISE_ORDERS`` neighbouring orders (a running median), so
     that whatever does not repeat with the cycle (noise, a speed that varies, other gears) weighs
     as noise, order by order."""
     clock = gs.ring_teeth * recording.carrier_angle / (2 * math.pi)
     orders = cycle_orders(gs.planet_teeth)
+    zp = gs.planet_teeth
+    ends = np.arange(math.ceil(clock[0] / zp), math.floor(clock[-1] / zp) + 1) * zp
+    longest = np.max(np.diff(np.interp(ends, clock, np.arange(clock.size)))) / recording.fs
+    sos = butter(4, HIGH_PASS / longest, "highpass", fs=recording.fs, output="sos")
+    pad = min(int(3 * longest * recording.fs / HIGH_PASS), clock.size - 1)
     means, noises = [], []
     for x in recording.channels.values():
-        cycles = without_slow_part(tooth_cycle_averages(x, clock, gs.planet_teeth))
+        slow_free = sosfiltfilt(sos, x - np.mean(x), padlen=pad)
+        cycles = without_slow_parts(tooth_cycle_averages(slow_free, clock, zp), zp)
         spectra = np.fft.rfft(cycles, axis=1)[:, orders]
         m = spectra.shape[0]
         mean = spectra.mean(axis=0)
