@@ -126,3 +126,31 @@ def test_planets_in_phase_on_the_damaged_flank_are_not_guessed():
     at_speed = config_at_speed(cfg, float(np.mean(run["carrier_speed"])) / (2 * math.pi))
     named, reason = identify_planet(rec, at_speed, 10e-6, ["motor_current", "generator_current"])
     assert named is None and "does not single out one planet" in reason
+
+
+def test_planet_named_while_the_speed_wanders(tmp_path):
+    """nrel-5mw driven by a rotor torque varying ±35 % at 0.03 and 0.1 Hz (carrier speed ±16 %
+    within the record): the averages follow the carrier angle, the currents' drift is taken out
+    before averaging, and the planet is still named (before the drift's removal, a ±16 % record
+    left a cycle-boundary artefact that read as planet 1, whatever the damaged planet)."""
+    nrel = load_preset("nrel-5mw")
+    t = np.arange(0.0, 45.0, 0.05)
+    torque = nrel.motor.torque * (
+        1 + 0.35 * np.sin(2 * np.pi * 0.03 * t) + 0.35 * np.sin(2 * np.pi * 0.1 * t)
+    )
+    path = tmp_path / "rotor.csv"
+    rows = (f"{a!r},{b!r}" for a, b in zip(t.tolist(), torque.tolist(), strict=True))
+    path.write_text("time,torque\n" + "\n".join(rows))
+    wandering = nrel.with_overrides({"motor.torque": 0.0, "motor.torque_file": str(path)})
+    spall = Spall(gear="planet", planet=3, tooth=4, depth=20e-6)
+    run = simulate(wandering.with_defects(spall), 42.0, 2000.0)
+    speed = run["carrier_speed"][run.window(2.0)]
+    assert np.ptp(speed) / np.mean(speed) > 0.25  # ±13 % or more
+    i = int(2.0 * run.fs)
+    ripple = 0.08  # the generator current's AC RMS at constant speed, A
+    rng = np.random.default_rng(3)
+    current = run["generator_current"][i:] + rng.normal(scale=ripple / 10, size=run.time.size - i)
+    rec = Recording("wandering", run.fs, {"generator_current": current}, run["carrier_angle"][i:])
+    at_speed = config_at_speed(nrel, float(np.mean(speed)) / (2 * math.pi))
+    named, reason = identify_planet(rec, at_speed, 20e-6, ["generator_current"])
+    assert named == 3, reason

@@ -56,6 +56,7 @@ HIGH_PASS = 0.5  # high-pass corner of the currents, times the lowest planet-too
 MIN_SIGNATURE = 25.0  # noise units the best hypothesis must explain
 MIN_LOG_LIKELIHOOD = 8.0  # its lead over every other planet's best, natural log
 FLANKS = ("sun", "ring")
+BOTH_FLANKS = 0.3  # the smaller flank's amplitude, relative, for the report to say both
 
 
 def tooth_cycle_averages(
@@ -337,12 +338,9 @@ def identify_planet_by_phase(
     text = ", ".join(
         f"planet {i + 1}: {-(top.explained - f.explained) / (2 * scale):.1f}" for i, f in enumerate(fits)
     )
+    big, small = max(top.sun, top.ring), min(top.sun, top.ring)
     where = (
-        "both flanks"
-        if top.sun > 0 and top.ring > 0
-        else "its sun flank"
-        if top.sun > 0
-        else "its ring flank"
+        "both flanks" if small >= BOTH_FLANKS * big else f"its {'sun' if top.sun == big else 'ring'} flank"
     )
     if signature < MIN_SIGNATURE:
         return None, (
