@@ -11,11 +11,14 @@ phase (the planets are identical otherwise: the currents see them through the sa
 The method, everything referenced to the absolute carrier angle (so neither where the record starts
 nor how the speed varies within it matters):
 
-1. **Synchronous average.** Each current sample goes to the bin of its clock phase within the
-   planet-tooth cycle (``SAMPLES_PER_TOOTH`` bins per mesh period) and the bins are averaged. The
-   mesh harmonics (orders that are multiples of Z_p) and DC are removed: what is left is what the
-   planets' teeth add. Each channel is scaled by its noise in the average (white, from the
-   record's median spectrum), so a residual energy reads in noise units.
+1. **Synchronous average.** Each current, high-passed below the planet-tooth cycle rate, is
+   averaged over each whole planet-tooth cycle of the clock (``SAMPLES_PER_TOOTH`` bins per mesh
+   period, bin 0 where the clock is a multiple of Z_p); each cycle's mean and mesh harmonics,
+   splined across the cycles, are removed (a drifting speed or load leaves nothing), and the
+   cycles are averaged. The mesh harmonics (orders that are multiples of Z_p) are left out: what
+   is left is what the planets' teeth add. Each order is scaled by its noise, the standard error
+   of the mean over the cycles, with ``MODEL_ERROR`` of the measured amplitude added as the
+   model's error, so that residual energies read in noise units.
 2. **Templates.** The model at the record's speed with the equivalent spall on tooth 1 of planet 1,
    once on its sun flank and once on its ring flank, ``TEMPLATE_CYCLES`` cycles from the operating
    point, averaged alike per cycle; the start's decaying transient is extrapolated away (one
