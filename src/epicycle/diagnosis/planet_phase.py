@@ -199,10 +199,9 @@ def measured_spectra(recording, gs) -> tuple[np.ndarray, np.ndarray]:
     ``HIGH_PASS`` times the lowest cycle rate of the record: a speed varying by ±20 % moves the
     currents by as much, a thousand times the defect's signature, and what a spline through the
     cycles' means leaves of it would otherwise stay in the average. The noise is the standard
-    error of the mean of the single
-    cycles' spectra, smoothed over ``NOISE_ORDERS`` neighbouring orders (a running median), so
-    that whatever does not repeat with the cycle (noise, a speed that varies, other gears) weighs
-    as noise, order by order."""
+    error of the mean of the single cycles' spectra, smoothed over ``NOISE_ORDERS`` neighbouring
+    orders (a running median), so that whatever does not repeat with the cycle (noise, a speed
+    that varies, other gears) weighs as noise, order by order."""
     clock = gs.ring_teeth * recording.carrier_angle / (2 * math.pi)
     orders = cycle_orders(gs.planet_teeth)
     zp = gs.planet_teeth
@@ -339,7 +338,7 @@ def identify_planet_by_phase(
     lead = (top.explained - runner.explained) / (2 * scale)
     signature = top.explained / scale
     text = ", ".join(
-        f"planet {i + 1}: {-(top.explained - f.explained) / (2 * scale):.1f}" for i, f in enumerate(fits)
+        f"planet {i + 1}: {(f.explained - top.explained) / (2 * scale):.1f}" for i, f in enumerate(fits)
     )
     big, small = max(top.sun, top.ring), min(top.sun, top.ring)
     where = (
