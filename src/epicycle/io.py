@@ -8,6 +8,7 @@ interrupted write never leaves a half-written file behind.
 
 from __future__ import annotations
 
+import math
 import os
 import secrets
 from collections.abc import Callable
@@ -153,20 +154,42 @@ def read_columns(path: str | Path, columns: list[str]) -> dict[str, np.ndarray]:
     return out
 
 
+def check_series(source: str, t, v, value: str, positive: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """A (time, value) input series as contiguous float arrays, checked: at least 2 rows, finite,
+    time strictly increasing, values > 0 when ``positive``. ``source`` names it in the errors."""
+    t, v = (np.ascontiguousarray(np.ravel(np.asarray(a, dtype=float))) for a in (t, v))
+    if t.size != v.size:
+        raise DataError(f"{source}: 'time' has {t.size} rows but {value!r} has {v.size}")
+    if t.size < 2:
+        raise DataError(f"{source}: at least 2 rows are needed (found {t.size})")
+    for name, col in (("time", t), (value, v)):
+        if not np.isfinite(col).all():
+            row = int(np.argmax(~np.isfinite(col)))
+            raise DataError(f"{source}: column {name!r}, row {row + 1}: not a finite number ({col[row]})")
+    if positive and np.any(v <= 0):
+        row = int(np.argmax(v <= 0))
+        raise DataError(f"{source}: column {value!r}, row {row + 1}: must be > 0 (got {v[row]})")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        row = int(np.flatnonzero(steps <= 0)[0]) + 2
+        raise DataError(f"{source}: column 'time', row {row}: time must increase strictly")
+    return t, v
+
+
 def read_torque_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a prescribed input torque: columns ``time`` (s, strictly increasing) and ``torque`` (N·m).
 
     Between samples the torque is interpolated linearly; outside the record it is held constant.
     """
     data = read_columns(path, ["time", "torque"])
-    t, v = data["time"], data["torque"]
-    if t.size < 2:
-        raise DataError(f"{path}: at least 2 rows are needed (found {t.size})")
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        row = int(np.flatnonzero(steps <= 0)[0]) + 2
-        raise DataError(f"{path}: column 'time', row {row}: time must increase strictly")
-    return np.ascontiguousarray(t), np.ascontiguousarray(v)
+    return check_series(str(path), data["time"], data["torque"], "torque")
+
+
+def read_set_point_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a speed set-point profile: columns ``time`` (s, strictly increasing) and ``set_point``
+    (input-member speed, rad/s, > 0); interpolated and held like a torque series."""
+    data = read_columns(path, ["time", "set_point"])
+    return check_series(str(path), data["time"], data["set_point"], "set_point", positive=True)
 
 
 def read_profile(
@@ -196,51 +219,77 @@ def read_profile(
 # ---------------------------------------------------------------------------- a model's data files
 @dataclass(frozen=True, eq=False)
 class ModelInputs:
-    """The data files a configuration names, read: its input-torque series and measured profiles.
+    """The data files a configuration names, read: its input series and measured profiles.
 
     Read them with :func:`read_model_inputs` *before* the model is built: the physics never opens a
-    file. ``profiles`` maps a defect's index in ``config.defects`` to its (x, value) table.
+    file. Or give the series in memory, ``ModelInputs(set_point_series=(t, w))``: it then replaces
+    the configuration's constant torque (``torque_series``, a torque drive) or speed set point
+    (``set_point_series``, rad/s of the input member, a controlled DC drive). Series are checked
+    like the files (:func:`check_series`). ``profiles`` maps a defect's index in ``config.defects``
+    to its (x, value) table.
     """
 
     torque_series: tuple[np.ndarray, np.ndarray] | None = None
     profiles: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    set_point_series: tuple[np.ndarray, np.ndarray] | None = None
+
+    def __post_init__(self) -> None:
+        for name, value in (("torque_series", "torque"), ("set_point_series", "set_point")):
+            if getattr(self, name) is not None:
+                t, v, *extra = getattr(self, name)
+                if extra:
+                    raise DataError(f"inputs.{name}: expected (time, {value})", parameter="inputs")
+                series = check_series(f"inputs.{name}", t, v, value, positive=value == "set_point")
+                object.__setattr__(self, name, series)
 
     def profile(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """The table of the profile defect ``index``."""
         return self.profiles[index]
 
     def check(self, config) -> None:
-        """Raise :class:`ConfigError` unless every data file ``config`` names has been read."""
-        if config.motor.kind == "torque" and config.motor.torque_file and self.torque_series is None:
+        """Raise :class:`ConfigError` unless every data file ``config`` names has been read and
+        every series given drives a member that can follow it."""
+        motor, ctrl = config.motor, config.controller
+        unread = [
+            f"defects[{i}].file = {d.file!r}"
+            for i, d in enumerate(config.defects)
+            if d.kind == "profile" and i not in self.profiles
+        ]
+        if motor.kind == "torque" and motor.torque_file and self.torque_series is None:
+            unread.insert(0, f"motor.torque_file = {motor.torque_file!r}")
+        if ctrl.set_point_file and self.set_point_series is None:
+            unread.insert(0, f"controller.set_point_file = {ctrl.set_point_file!r}")
+        if unread:
             raise ConfigError(
-                f"motor.torque_file = {config.motor.torque_file!r} has not been read: pass "
-                "epicycle.io.read_model_inputs(config) to build the model"
+                f"{unread[0]} has not been read: pass epicycle.io.read_model_inputs(config) to build "
+                "the model"
             )
-        for i, d in enumerate(config.defects):
-            if d.kind == "profile" and i not in self.profiles:
-                raise ConfigError(
-                    f"defects[{i}].file = {d.file!r} has not been read: pass "
-                    "epicycle.io.read_model_inputs(config) to build the model"
-                )
+        if self.torque_series is not None and motor.kind != "torque":
+            raise ConfigError("a torque series needs motor.kind = 'torque'", parameter="inputs")
+        if self.set_point_series is not None and not (motor.kind == "dc_motor" and ctrl.enabled):
+            raise ConfigError("a set-point series needs controller.enabled = true", parameter="inputs")
 
 
 def read_model_inputs(config) -> ModelInputs:
-    """Read every data file ``config`` names (``motor.torque_file``, profile defects' ``file``).
+    """Read every data file ``config`` names (``motor.torque_file``, ``controller.set_point_file``,
+    profile defects' ``file``).
 
     Raises
     ------
     DataError
         Naming the file, the column and the row of the first problem.
     """
-    series = None
+    series = set_points = None
     if config.motor.kind == "torque" and config.motor.torque_file is not None:
         series = read_torque_series(config.motor.torque_file)
+    if config.controller.set_point_file is not None:
+        set_points = read_set_point_series(config.controller.set_point_file)
     profiles = {
         i: read_profile(d.file, d.x_column, d.value_column, d.domain)
         for i, d in enumerate(config.defects)
         if d.kind == "profile"
     }
-    return ModelInputs(series, profiles)
+    return ModelInputs(series, profiles, set_points)
 
 
 # ---------------------------------------------------------------------------- measured records
@@ -348,6 +397,73 @@ def _numeric(path: Path, name: str, raw: np.ndarray, kind: str = "channel") -> n
     return values
 
 
+def _resolution(raw: np.ndarray, t: np.ndarray, step: float) -> tuple[float, str]:
+    """The rounding step of a column's values and its cause: a float narrower than float64; else
+    float32 values, or fixed decimals, if fine enough for ``step`` (≤ step/12); else float64."""
+    top = float(np.max(np.abs(t)))
+    dtype = np.asarray(raw).dtype
+    if dtype.kind == "f" and dtype.itemsize < 8:
+        return float(np.spacing(dtype.type(top))), str(dtype)
+    fine = abs(step) / 12
+    q32 = float(np.spacing(np.float32(top)))
+    if q32 <= fine and np.all(np.abs(t - t.astype(np.float32)) <= q32 / 8):
+        return q32, "float32 values"
+    for d in range(max(0, math.ceil(-math.log10(fine))) if fine > 0 else 13, 13):
+        scaled = t * 10.0**d
+        if np.all(np.abs(scaled - np.rint(scaled)) <= 1e-3):
+            return max(10.0**-d, float(np.spacing(top))), f"{d} decimals"
+    return float(np.spacing(top)), "float64"
+
+
+def _sample_rate(path: Path, name: str, raw: np.ndarray) -> float:
+    """(rows − 1)/span of a time column whose steps are positive and uniform within 0.1 % plus three
+    rounding steps of its values (float32 time rounds to 3.8 µs at 60 s: 4 % of a 100 µs step)."""
+    t = _numeric(path, name, raw)
+    if t.size < 2:
+        raise DataError(f"{path}: channel {name!r}: at least 2 rows are needed to find the sample rate")
+    steps = np.diff(t)
+    dt = float(np.median(steps))
+    tol = 1e-3 * abs(dt)
+    if np.any(steps <= 0) or np.any(np.abs(steps - dt) > tol):
+        quantum, what = _resolution(raw, t, dt)
+        if 3 * quantum > 0.25 * abs(dt):
+            msg = f"its values ({what}) resolve {quantum:.3g} s, too coarse for a step of {dt:.3g} s"
+            raise DataError(f"{path}: channel {name!r}: {msg}: give the sample rate (fs)")
+        tol += 3 * quantum
+    if np.any(steps <= 0):
+        row = int(np.flatnonzero(steps <= 0)[0]) + 2
+        raise DataError(f"{path}: channel {name!r}, row {row}: time does not increase")
+    jitter = np.abs(steps - dt) > tol
+    if np.any(jitter):
+        row = int(np.flatnonzero(jitter)[0]) + 2
+        raise DataError(
+            f"{path}: channel {name!r}, row {row}: non-uniform sampling "
+            f"(step {steps[row - 2]:.6g} s against {dt:.6g} s); resample first"
+        )
+    return (t.size - 1) / float(t[-1] - t[0])
+
+
+def _carrier_angle(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
+    """A carrier angle, rad, unwrapped if it wraps (steps beyond ±π: a 0…2π or −π…π sawtooth, as
+    from a tacho) and checked to increase (a record turning backwards, a step back: refused)."""
+    a = _numeric(path, name, raw)
+    if a.size > 1 and np.any(np.abs(np.diff(a)) > np.pi):
+        a = np.unwrap(a, period=2 * np.pi)
+    if a.size > 1 and a[-1] < a[0]:
+        raise DataError(
+            f"{path}: channel {name!r}: the carrier angle decreases over the record ({a[0]:.6g} to "
+            f"{a[-1]:.6g} rad): it turns backwards (negate the channel if its sign is the opposite)"
+        )
+    steps = np.diff(a)
+    quantum = _resolution(raw, a, float(np.median(steps)))[0] if steps.size else 0.0
+    back = steps < -2 * quantum  # rounding of the values aside
+    if np.any(back):
+        i = int(np.flatnonzero(back)[0])
+        msg = f"the carrier angle decreases (step {steps[i]:.4g} rad); it must increase"
+        raise DataError(f"{path}: channel {name!r}, row {i + 2}: {msg} (rad, unwrapped with period 2π)")
+    return a
+
+
 def read_recording(
     path: str | Path,
     channels: list[str] | None = None,
@@ -356,6 +472,7 @@ def read_recording(
     angle_column: str | None = None,
     tacho_column: str | None = None,
     pulses_per_revolution: int = 1,
+    speed_column: str | None = None,
 ) -> Recording:
     """Read a record for diagnosis from CSV, Parquet, MATLAB .mat, NI TDMS or an epicycle result.
 
@@ -371,10 +488,17 @@ def read_recording(
     fs : float, optional
         Sample rate, Hz, when the file has no time column.
     angle_column : str, optional
-        Carrier angle channel, rad (e.g. ``carrier_angle`` of a simulation result).
+        Carrier angle channel, rad (e.g. ``carrier_angle`` of a simulation result); a wrapped one
+        (0…2π) is unwrapped; it must increase.
     tacho_column : str, optional
         Tacho pulse channel: rising edges through the mid level, ``pulses_per_revolution`` per
         carrier revolution, turned into a carrier angle by linear interpolation between pulses.
+    pulses_per_revolution : int
+        Tacho pulses per carrier revolution.
+    speed_column : str, optional
+        Carrier speed channel, rad/s, integrated into a carrier angle (trapezoidal rule; the
+        angle's zero is the first sample, so planet positions need ``planet1_angle_deg``).
+        One of ``angle_column``, ``tacho_column`` and ``speed_column`` is used, in that order.
 
     Raises
     ------
@@ -392,7 +516,7 @@ def read_recording(
             f"{path}: no channel selected and no motor_current/generator_current column "
             f"(columns: {', '.join(k for k in cols if not k.startswith('__'))})"
         )
-    for name in [*wanted, *(c for c in (angle_column, tacho_column) if c)]:
+    for name in [*wanted, *(c for c in (angle_column, tacho_column, speed_column) if c)]:
         if name not in cols:
             avail = ", ".join(k for k in cols if not k.startswith("__"))
             raise DataError(f"{path}: missing channel {name!r} (channels: {avail})")
@@ -403,20 +527,7 @@ def read_recording(
     n_rows = n.pop()
     if fs is None:
         if time_column and time_column in cols:
-            t = _numeric(path, time_column, cols[time_column])
-            steps = np.diff(t)
-            if np.any(steps <= 0):
-                row = int(np.flatnonzero(steps <= 0)[0]) + 2
-                raise DataError(f"{path}: channel {time_column!r}, row {row}: time does not increase")
-            dt = float(np.median(steps))
-            jitter = np.abs(steps - dt) > 1e-3 * dt
-            if np.any(jitter):
-                row = int(np.flatnonzero(jitter)[0]) + 2
-                raise DataError(
-                    f"{path}: channel {time_column!r}, row {row}: non-uniform sampling "
-                    f"(step {steps[row - 2]:.6g} s against {dt:.6g} s); resample first"
-                )
-            fs = 1.0 / dt
+            fs = _sample_rate(path, time_column, cols[time_column])
         elif "__wf_increment__" in cols:
             fs = 1.0 / float(cols["__wf_increment__"][0])
         else:
@@ -425,7 +536,7 @@ def read_recording(
         raise DataError(f"{path}: sample rate must be positive (got {fs})")
     angle = None
     if angle_column:
-        angle = _numeric(path, angle_column, cols[angle_column])
+        angle = _carrier_angle(path, angle_column, cols[angle_column])
     elif tacho_column:
         pulse = _numeric(path, tacho_column, cols[tacho_column])
         level = 0.5 * (pulse.min() + pulse.max())
@@ -439,4 +550,17 @@ def read_recording(
         angle[head] = k[0] - slope * (edges[0] - np.flatnonzero(head))
         tail = np.isnan(angle)
         angle[tail] = k[-1] + slope * (np.flatnonzero(tail) - edges[-1])
+    elif speed_column:
+        from epicycle.signal.orders import angle_from_speed
+
+        speed = _numeric(path, speed_column, cols[speed_column])
+        if speed.size != n_rows:
+            raise DataError(f"{path}: channel {speed_column!r} has {speed.size} rows, the channels {n_rows}")
+        slow = np.flatnonzero(speed <= 0)
+        if slow.size:
+            raise DataError(
+                f"{path}: channel {speed_column!r}, row {int(slow[0]) + 1}: carrier speed "
+                f"{speed[slow[0]]:.6g} rad/s; the carrier must turn forwards (speed > 0)"
+            )
+        angle = angle_from_speed(speed, float(fs))
     return Recording(str(path), float(fs), data, angle)

@@ -9,6 +9,8 @@ import warnings
 import numpy as np
 
 from epicycle.diagnosis.analysis import analyse
+from epicycle.diagnosis.angle import carrier_angle, to_angle_domain
+from epicycle.diagnosis.applicability import check_channels, misfits
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
 from epicycle.diagnosis.planets import (
     MIN_PLANET_TURNS,
@@ -32,6 +34,8 @@ logger = logging.getLogger(__name__)
 __all__ = ["DiagnosisResult", "DiagnosisSettings", "analyse", "diagnose"]
 
 SEVERITY_KIND = "equivalent spall depth, m"
+SEVERITY_PERIODS = 40  # model time per severity run: periods of the lowest defect frequency (15 put a
+# planet spall 27 % high: at the coarser resolution the mesh line's leakage skirt raises the floors)
 
 
 def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | None = None) -> DiagnosisResult:
@@ -53,16 +57,33 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
     Returns
     -------
     DiagnosisResult
+        With ``status = "not applicable"`` and the reasons in ``not_applicable_reason`` when the
+        record does not fit ``config`` (:mod:`epicycle.diagnosis.applicability`: sample rate,
+        speed, mesh line, current levels); nothing is diagnosed then.
 
     Raises
     ------
     DataError
-        Without a current channel, with only constant channels, a record too short for the
-        lowest defect frequency, or no way to find the speed.
+        Without a current channel, with a channel that is not one of the model's currents, with
+        only constant channels, a record too short for the lowest defect frequency, or no way to
+        find the speed.
     """
     with warnings.catch_warnings():  # derived configurations repeat the warnings already shown
         warnings.simplefilter("ignore", GeometryWarning)
         return _diagnose(recording, config, baseline, settings or DiagnosisSettings())
+
+
+def check_length(recording, config, carrier_hz: float) -> None:
+    """Raise :class:`DataError` when ``recording`` holds fewer than 5 periods of the lowest defect
+    frequency at ``carrier_hz``."""
+    gs = config.gear_set
+    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
+    lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
+    if recording.duration < 5 / lowest:
+        raise DataError(
+            f"{recording.source}: record of {recording.duration:.3g} s holds fewer than 5 periods "
+            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s"
+        )
 
 
 def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisResult:
@@ -76,18 +97,30 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
             "machine currents, and a 'vibration' channel only serves to name the planet"
         )
     recording = Recording(full.source, full.fs, currents, full.carrier_angle)
-    carrier_hz, source = estimate_carrier_hz(recording, config)
+    check_channels(recording)
+    carrier_hz, source, misfit = math.nan, "not estimated", misfits(recording, config, settings)
+    if not misfit:
+        carrier_hz, source = estimate_carrier_hz(recording, config)
+        misfit = misfits(recording, config, settings, carrier_hz, source)
+    if misfit:
+        return DiagnosisResult.not_applicable(recording.source, misfit, carrier_hz, source, settings)
+    check_length(recording, config, carrier_hz)
+    in_angle, frame, source = to_angle_domain(recording, config, settings, carrier_hz)
+    carrier_hz = frame.carrier_hz
     logger.debug("%s: carrier %.6g Hz from the %s", recording.source, carrier_hz, source)
     at_speed = config_at_speed(config.with_defects(), carrier_hz)
     gs = config.gear_set
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
     lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
-    sim_duration = settings.severity_duration or max(40 / lowest, 2.0)
+    sim_duration = settings.severity_duration or max(SEVERITY_PERIODS / lowest, 2.0)
     sim_fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
     chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
     if baseline is None:
         baseline = simulated_recording(at_speed, sim_duration, sim_fs, chans)
-    a = analyse(recording, config, settings, carrier_hz, baseline)
+        angle = None
+    else:
+        angle, _ = carrier_angle(baseline, config, estimate_carrier_hz(baseline, config)[0])
+    a = analyse(in_angle, config, settings, 1.0, frame.record(baseline, angle))
     averages = {}
     if "vibration" in full.channels:
         if full.carrier_angle is not None and planet_turns(full, at_speed) >= MIN_PLANET_TURNS:
@@ -105,7 +138,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     size = interval = planet = crack = None
     if detected:
         size, interval, crack = severity(
-            recording, at_speed, location, a, settings, sim_duration, sim_fs, chans
+            in_angle, at_speed, location, a, settings, sim_duration, sim_fs, chans, frame
         )
         identifiable = location == "planet" and reason.startswith("not identified")
         if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
@@ -125,6 +158,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         thresholds=a["thresholds"],
         carrier_hz=carrier_hz,
         speed_source=source,
+        speed_range_hz=frame.speed_range_hz,
         indicators=a["indicators"],
         settings=settings,
         source=recording.source,
