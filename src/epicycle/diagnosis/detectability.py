@@ -1,4 +1,5 @@
-"""Detectability study: how small a defect the current indicators find, against noise.
+"""Detectability study: how small a defect the current indicators find, against noise and
+against the speed varying within the record.
 
 For each defect location (sun, planet, ring) and type (spall depth, root-crack stiffness loss) and
 a grid of sizes, the model is simulated once (noise-free); white noise at each SNR is added
@@ -7,9 +8,19 @@ distribution healthy vs defective gives its ROC curve and AUC (Mann–Whitney). 
 is the smallest size whose detection probability reaches 90 % at a 1 % false-alarm rate (the
 threshold: the 99th percentile of the indicator on healthy records), interpolated on log size.
 
-Conventions: SNR is the ratio of the current's AC (ripple) RMS to the noise RMS, in dB; the
-analysis runs on the current band-limited to (mesh harmonics + 0.6)·f_mesh, as the diagnosis does;
-noise is added at the band-limited rate with the same spectral density.
+Speed variation (``speed_variations``): for each relative swing v, healthy and defective records
+are simulated with the speed set point (a speed-controlled rig) or the input torque (a torque
+drive) following ``1 + v·s(t)`` (:func:`swing_profile`: two slow sines, the same shape for every v,
+spanning exactly −1…1 within the record), and, by default, analysed in the carrier-angle domain
+as the diagnosis does (:class:`~epicycle.diagnosis.angle.AngleFrame`), with the true carrier angle
+(a tacho: the study measures what the physics allows; following the speed without one is the
+diagnosis's business). v = 0 is the configured constant operating point.
+
+Conventions: SNR is the ratio of the current's ripple RMS (its AC RMS at constant speed; with a
+swing, its RMS above the speed-tracking bandwidth, the slow operating swing left out) to the
+noise RMS, in dB; the analysis runs on the current band-limited to (mesh harmonics + 0.6)·f_mesh
+(at the nominal speed), as the diagnosis does; noise is white in *time*, added at the band-limited
+rate with the same spectral density, before the resampling to angle.
 """
 
 from __future__ import annotations
@@ -18,11 +29,12 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
+from epicycle.diagnosis.angle import AngleFrame, angle_frame
+from epicycle.diagnosis.detectability_result import INDICATORS, TYPES, DetectabilityResult, case_key
 from epicycle.diagnosis.lines import (
     DEFECT_FREQUENCY,
     decimate,
@@ -33,191 +45,25 @@ from epicycle.diagnosis.lines import (
 from epicycle.diagnosis.planets import identify_planet_from_vibration, planet_averages
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.severity import equivalent_defect
-from epicycle.errors import GeometryWarning
-from epicycle.io import Recording, atomic_write
-from epicycle.plotting import new_figure, save_figure
-from epicycle.results import Result, to_float
+from epicycle.errors import ConfigError, GeometryWarning
+from epicycle.io import ModelInputs, Recording
 from epicycle.signal import psd
 
-INDICATORS = ("family statistic", "THD % (MATLAB thd)", "ripple std/mean", "kurtosis")
-TYPES = {"spall": ("depth, m", (2e-7, 2e-5)), "crack": ("stiffness loss", (0.01, 0.6))}
+__all__ = [
+    "INDICATORS",
+    "TYPES",
+    "DetectabilityResult",
+    "detectability",
+    "detection_limit",
+    "roc_auc",
+    "roc_curve",
+    "swing_inputs",
+    "swing_profile",
+]
+
 CURRENTS = ("motor_current", "generator_current")
-
-
-@dataclass(frozen=True, eq=False)
-class DetectabilityResult(Result):
-    """ROC data, AUCs and detection limits of every (location, type, size, SNR, indicator).
-
-    Keys: ``"loc/type"`` (e.g. ``"sun/spall"``), then the SNR as text (``"20.0"``), then the
-    indicator. ``limits`` holds None where no size of the grid reaches 90 %. ``roc`` holds, per
-    ``"loc/type"``, the ROC curves (false-alarm rates, detection rates) at the middle size and SNR.
-    """
-
-    kind: ClassVar[str] = "detectability"
-
-    preset: str
-    snrs: list[float]
-    sizes: dict[str, list[float]]
-    auc: dict[str, dict[str, dict[str, list[float]]]]  # key "loc/type" -> snr -> indicator -> per size
-    pd_at_1pct: dict[str, dict[str, dict[str, list[float]]]]
-    limits: dict[str, dict[str, dict[str, float | None]]]  # "loc/type" -> snr -> indicator -> size
-    roc: dict[str, Any] = field(default_factory=dict)
-    realizations: int = 0
-    duration: float = 0.0
-    # "planet/type" -> snr -> per size: share of realizations in which the ring transducer's
-    # windowed averages name the damaged planet (planet 1) — the diagnosis's rule
-    planet_named: dict[str, dict[str, list[float]]] = field(default_factory=dict)
-    planet_misnamed: dict[str, dict[str, list[float]]] = field(default_factory=dict)  # another planet
-
-    # ------------------------------------------------------------------ the Result protocol
-    def as_dict(self) -> dict[str, Any]:
-        """Every field as plain data."""
-
-        def curves(entry: dict[str, Any]) -> dict[str, Any]:
-            return {
-                k: ([[float(x) for x in c] for c in v] if k in INDICATORS else float(v))
-                for k, v in entry.items()
-            }
-
-        roc = {key: curves(entry) for key, entry in self.roc.items()}
-        return {
-            "preset": self.preset,
-            "snr_db": list(self.snrs),
-            "sizes": {k: [float(x) for x in v] for k, v in self.sizes.items()},
-            "auc": self.auc,
-            "detection_probability_at_1pct_far": self.pd_at_1pct,
-            "detection_limit_90pct": self.limits,
-            "roc": roc,
-            "realizations": self.realizations,
-            "duration_s": self.duration,
-            "planet_named_from_vibration": self.planet_named,
-            "planet_misnamed_from_vibration": self.planet_misnamed,
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> DetectabilityResult:
-        """The result from :meth:`as_dict` data or its JSON (``null`` read back as NaN, except a
-        detection limit, where None means "not within the grid")."""
-
-        def nested(tree: dict[str, Any], leaf: Callable[[Any], Any]) -> dict[str, Any]:
-            return {k: nested(v, leaf) if isinstance(v, dict) else leaf(v) for k, v in tree.items()}
-
-        def floats(values: list[Any]) -> list[float]:
-            return [to_float(v) for v in values]
-
-        def curves(entry: dict[str, Any]) -> dict[str, Any]:
-            return {
-                k: (tuple(floats(c) for c in v) if k in INDICATORS else to_float(v)) for k, v in entry.items()
-            }
-
-        roc = {key: curves(entry) for key, entry in data.get("roc", {}).items()}
-        return cls(
-            preset=data["preset"],
-            snrs=floats(data["snr_db"]),
-            sizes={k: floats(v) for k, v in data["sizes"].items()},
-            auc=nested(data["auc"], floats),
-            pd_at_1pct=nested(data["detection_probability_at_1pct_far"], floats),
-            limits=nested(data["detection_limit_90pct"], lambda v: None if v is None else float(v)),
-            roc=roc,
-            realizations=int(data["realizations"]),
-            duration=to_float(data["duration_s"]),
-            planet_named=nested(data.get("planet_named_from_vibration", {}), floats),
-            planet_misnamed=nested(data.get("planet_misnamed_from_vibration", {}), floats),
-        )
-
-    def plot(self, kind: str = "auc"):
-        """AUC against size per indicator and SNR (``kind="auc"``), or the ROC curves at the
-        middle size and SNR (``kind="roc"``); one axis per location/type."""
-        if kind not in ("auc", "roc"):
-            raise ValueError(f"plot kind must be 'auc' or 'roc' (got {kind!r})")
-        keys = list(self.auc) if kind == "auc" else list(self.roc)
-        fig = new_figure(3.2 * max(len(keys), 1), 3.4)
-        axes = fig.subplots(1, max(len(keys), 1), squeeze=False, sharey=True)
-        for ax, key in zip(axes[0], keys, strict=False):
-            if kind == "auc":
-                for j, snr in enumerate(self.snrs):
-                    for i, ind in enumerate(INDICATORS):
-                        ax.semilogx(
-                            self.sizes[key.split("/")[1]],
-                            self.auc[key][str(snr)][ind],
-                            color=f"C{i}",
-                            ls=("-", "--", ":")[j % 3],
-                            lw=1,
-                            label=f"{ind}, {snr:g} dB" if key == keys[0] else None,
-                        )
-                ax.set_title(key, fontsize=8)
-                ax.set_xlabel(TYPES[key.split("/")[1]][0], fontsize=8)
-                ax.grid(True, alpha=0.3)
-            else:
-                for i, ind in enumerate(INDICATORS):
-                    fpr, tpr = self.roc[key][ind]
-                    ax.plot(fpr, tpr, color=f"C{i}", lw=1, label=ind if key == keys[0] else None)
-                ax.plot([0, 1], [0, 1], color="0.7", lw=0.5)
-                ax.set_title(f"{key}: {self.roc[key]['size']:.3g}, {self.roc[key]['snr']:g} dB", fontsize=8)
-                ax.set_xlabel("false-alarm rate", fontsize=8)
-        axes[0, 0].set_ylabel("AUC" if kind == "auc" else "detection rate")
-        if keys:
-            fig.legend(fontsize=6, loc="lower center", ncol=4)
-        fig.tight_layout(rect=(0, 0.18 if kind == "auc" else 0.12, 1, 1))
-        return fig
-
-    # ------------------------------------------------------------------ reports
-    def table_markdown(self) -> str:
-        """The detection limits (and with planet defects the planet-naming shares) as Markdown tables."""
-        head = ["location / type", "SNR dB", *[f"limit: {i}" for i in INDICATORS]]
-        lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-        for key, by_snr in self.limits.items():
-            unit = TYPES[key.split("/")[1]][0]
-            first = self.sizes[key.split("/")[1]][0]
-            for snr, by_ind in by_snr.items():
-                cells = [
-                    ("not within grid" if v is None else (f"≤ {v:.3g}" if v == first else f"{v:.3g}"))
-                    for v in by_ind.values()
-                ]
-                lines.append(f"| {key} ({unit}) | {snr} | " + " | ".join(cells) + " |")
-        for key, by_snr in self.planet_named.items():
-            sizes = self.sizes[key.split("/")[1]]
-            head = ["planet named from vibration", "SNR dB", *[f"{x:.3g}" for x in sizes]]
-            lines += ["", "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-            for snr, shares in by_snr.items():
-                wrong = self.planet_misnamed.get(key, {}).get(snr, [0.0] * len(shares))
-                cells = [
-                    f"{100 * v:.0f} %" + (f" ({100 * x:.0f} % wrong)" if x else "")
-                    for v, x in zip(shares, wrong, strict=True)
-                ]
-                lines.append(f"| {key} | {snr} | " + " | ".join(cells) + " |")
-        return "\n".join(lines)
-
-    def to_markdown(self, figures: tuple[str, ...] = ()) -> str:
-        """The study's report in Markdown, linking the image files ``figures``."""
-        return (
-            f"# Detectability study — preset `{self.preset}`\n\n"
-            f"{self.realizations} noise realizations per case, records of {self.duration:g} s. "
-            "Detection limit: smallest size detected with probability ≥ 90 % at a 1 % false-alarm "
-            "rate (threshold = 99th percentile on healthy records), interpolated on log size. "
-            "SNR: current ripple RMS over noise RMS (vibration: its RMS over the noise's). The "
-            "planet tables give the share of realizations in which the ring transducer names the "
-            "damaged planet.\n\n"
-            + self.table_markdown()
-            + "\n\n"
-            + "\n".join(f"![{Path(name).stem}]({name})" for name in figures)
-            + "\n"
-        )
-
-    def write_report(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write the study into the folder ``out_dir``: ``detectability.json`` (:meth:`save`),
-        ``auc_vs_size.png``, ``roc.png`` and the report ``detectability.md``; returns the paths
-        (keys ``json``, ``auc``, ``roc``, ``report``)."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        paths = {
-            "json": self.save(out / "detectability.json"),
-            "auc": save_figure(self.plot("auc"), out / "auc_vs_size.png", dpi=110),
-            "roc": save_figure(self.plot("roc"), out / "roc.png", dpi=110),
-        }
-        text = self.to_markdown((paths["auc"].name, paths["roc"].name))
-        paths["report"] = atomic_write(out / "detectability.md", lambda t: t.write_text(text, "utf-8"))
-        return paths
+SWING_HZ = ((0.03, 0.06), (0.06, 0.1))  # frequency ranges of the swing's two sines, Hz
+MAX_VARIATION = 0.3  # the angle frame follows up to this swing (see angle_frame's speed-ratio check)
 
 
 # ---------------------------------------------------------------------------- statistics
@@ -263,7 +109,133 @@ def detection_limit(sizes: list[float], pd: list[float], target: float = 0.9) ->
     return None
 
 
+# ---------------------------------------------------------------------------- operating swings
+def swing_profile(
+    rng: np.random.Generator, duration: float, variation: float, *, centred: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """A slow operating swing: times (s) and the factor ``1 + variation·s(t)`` on
+    ``[0, duration + 1]`` s, 20 points a second.
+
+    ``s`` is two sines with random phases, at a frequency drawn in 0.03–0.06 Hz and one in
+    0.06–0.1 Hz (half as strong): a wind turbine's or a test rig's slow load changes. With
+    ``centred`` it is scaled to span exactly −1…1 over the record ``[0, duration]`` (the speed
+    swings by ±variation about the configured one within the record, however short); otherwise it
+    is divided by its largest magnitude over the table (peak ±variation; in a record shorter than
+    the swing's period the span may be one-sided). The same ``rng`` state gives the same shape for
+    every ``variation``.
+
+    Examples
+    --------
+    >>> t, f = swing_profile(np.random.default_rng(0), 14.0, 0.08)
+    >>> inside = f[t <= 14.0]
+    >>> round(float(inside.min()), 6), round(float(inside.max()), 6)
+    (0.92, 1.08)
+    """
+    t = np.linspace(0.0, duration + 1.0, int(20 * (duration + 1)) + 1)
+    f1, f2 = rng.uniform(*SWING_HZ[0]), rng.uniform(*SWING_HZ[1])
+    shape = np.sin(2 * np.pi * f1 * t + rng.uniform(0, 2 * np.pi)) + 0.5 * np.sin(
+        2 * np.pi * f2 * t + rng.uniform(0, 2 * np.pi)
+    )
+    if centred:
+        inside = shape[t <= duration]
+        lo, hi = float(inside.min()), float(inside.max())
+        shape = (2 * shape - (hi + lo)) / (hi - lo)
+    else:
+        shape = shape / np.abs(shape).max()
+    return t, 1.0 + variation * shape
+
+
+def swing_inputs(config, t: np.ndarray, factor: np.ndarray) -> tuple[Any, ModelInputs]:
+    """``config`` and the model inputs that make its drive follow ``factor`` (a
+    :func:`swing_profile`) times the configured level: the speed set point of a controlled drive
+    (``controller.set_point`` · factor), else the input torque (``motor.torque`` · factor).
+
+    Raises
+    ------
+    ConfigError
+        When the drive follows a file (``set_point_file``, ``torque_file``) or has no level to
+        scale (a set point or torque of 0).
+    """
+    if config.controller.enabled:
+        w = config.controller.set_point
+        if config.controller.set_point_file is not None or w <= 0:
+            raise ConfigError(
+                "a speed swing scales a constant controller.set_point (> 0, no set_point_file)",
+                parameter="controller.set_point",
+            )
+        return config.with_overrides({"controller.set_point": 0.0}), ModelInputs(
+            set_point_series=(t, w * factor)
+        )
+    torque = config.motor.torque
+    if config.motor.torque_file is not None or torque == 0:
+        raise ConfigError(
+            "a torque swing scales a constant motor.torque (≠ 0, no torque_file)", parameter="motor.torque"
+        )
+    return config.with_overrides({"motor.torque": 0.0}), ModelInputs(torque_series=(t, torque * factor))
+
+
+def ripple_rms(x: np.ndarray, fs: float, cut_hz: float) -> float:
+    """RMS of ``x`` above ``cut_hz`` (zero-phase Butterworth high-pass, scipy.signal): the ripple
+    of a current about its slowly varying operating point.
+
+    Examples
+    --------
+    >>> t = np.arange(20000) / 1000.0
+    >>> x = 5 + 2 * np.sin(2 * np.pi * 0.05 * t) + np.sin(2 * np.pi * 40 * t)
+    >>> round(ripple_rms(x, 1000.0, 1.0), 2)  # the 40 Hz ripple's RMS, not the slow swing's
+    0.71
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    return float(np.std(sosfiltfilt(butter(4, cut_hz, "highpass", fs=fs, output="sos"), x)))
+
+
 # ---------------------------------------------------------------------------- the study
+@dataclass(frozen=True)
+class _Record:
+    """One noise-free simulated record: the band-limited currents, the carrier angle at their
+    rate, and the ring transducer's vibration with the carrier angle at the simulation's rate."""
+
+    currents: dict[str, np.ndarray]
+    rate: float
+    angle: np.ndarray
+    transducer: tuple[np.ndarray, np.ndarray]
+
+
+@dataclass
+class _Domain:
+    """Where one variation's records are analysed: the time domain (lines at ``carrier_hz``) or,
+    with a ``frame``, the carrier-angle domain (lines in carrier orders)."""
+
+    config: Any
+    settings: DiagnosisSettings
+    rate: float  # the band-limited currents' sample rate, Hz
+    carrier_hz: float
+    frame: AngleFrame | None
+    grids: dict[int, tuple[dict[str, np.ndarray], np.ndarray]] = field(default_factory=dict)
+
+    @property
+    def fs(self) -> float:
+        """Sample rate of the analysed series: Hz, or samples per carrier revolution."""
+        return self.rate if self.frame is None else float(self.frame.samples_per_rev)
+
+    def transform(self, series: dict[str, np.ndarray], angle: np.ndarray) -> dict[str, np.ndarray]:
+        """``series`` (name → realizations × samples, at ``rate``) in this domain."""
+        if self.frame is None:
+            return series
+        flat = {f"{k}/{r}": row for k, rows in series.items() for r, row in enumerate(rows)}
+        out = self.frame.record(Recording("study", self.rate, flat, angle)).channels
+        return {k: np.stack([out[f"{k}/{r}"] for r in range(len(rows))]) for k, rows in series.items()}
+
+    def grid(self, n: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """The locations' line families and the guard mask of an ``n``-sample series."""
+        if n not in self.grids:
+            f_c = self.carrier_hz if self.frame is None else 1.0
+            families, ff = line_families(self.config, f_c, self.fs, self.fs / n, self.settings)
+            self.grids[n] = families, guard_mask(np.fft.rfftfreq(n, 1 / self.fs), families, ff, self.fs / n)
+        return self.grids[n]
+
+
 @dataclass(frozen=True)
 class _Study:
     """What every case of one study shares."""
@@ -275,13 +247,18 @@ class _Study:
     realizations: int
     rng: np.random.Generator
 
-    def run(self, config) -> tuple[dict[str, tuple[np.ndarray, float]], tuple[np.ndarray, np.ndarray]]:
-        """The band-limited currents, and the ring transducer's vibration with the carrier angle."""
+    def run(self, config, inputs: ModelInputs | None = None) -> _Record:
+        """The noise-free record of ``config`` driven by ``inputs``."""
         from epicycle.dynamics.simulation import simulate
 
-        res = simulate(config, self.duration, self.fs)
-        currents = {k: decimate(res[k], res.fs, self.f_max) for k in CURRENTS if np.ptp(res[k]) > 0}
-        return currents, (res["vibration"], res["carrier_angle"])
+        res = simulate(config, self.duration, self.fs, inputs=inputs)
+        currents, rate = {}, res.fs
+        for k in CURRENTS:
+            if np.ptp(res[k]) > 0:
+                currents[k], rate = decimate(res[k], res.fs, self.f_max)
+        angle = res["carrier_angle"]
+        step = round(res.fs / rate)  # decimation keeps every step-th time
+        return _Record(currents, rate, angle[::step], (res["vibration"], angle))
 
     def named(self, transducer: tuple[np.ndarray, np.ndarray], snr: float) -> tuple[float, float]:
         """Shares of noisy realizations in which the windowed averages name planet 1 (the damaged
@@ -297,26 +274,29 @@ class _Study:
             wrong += planet not in (None, 1)
         return right / self.realizations, wrong / self.realizations
 
-    def scores(self, signals, snr: float, lines: np.ndarray, guard: np.ndarray, noise_sd, rate: float):
-        """Each indicator over ``realizations`` noisy copies of ``signals`` (summed over channels);
-        the family statistic over ``lines``."""
+    def scores(
+        self, record: _Record, domain: _Domain, snr: float, location: str, noise_sd
+    ) -> dict[str, np.ndarray]:
+        """Each indicator over ``realizations`` noisy copies of the record's currents (noise added
+        in time, then brought to ``domain``; summed over channels); the family statistic over
+        ``location``'s lines."""
         from epicycle.signal import ripple, thd
 
-        out = {ind: np.empty(self.realizations) for ind in INDICATORS}
-        for r in range(self.realizations):
-            stat = 0.0
-            vals = {"THD % (MATLAB thd)": 0.0, "ripple std/mean": 0.0, "kurtosis": 0.0}
-            for k, (x, _) in signals.items():
-                y = x + self.rng.normal(scale=noise_sd[k] / 10 ** (snr / 20), size=x.size)
-                f, p = psd(y, rate)
-                stat += float(np.sum(line_statistics(f, p, lines, guard)))
-                rp = ripple(y)
-                vals["THD % (MATLAB thd)"] += thd(y, rate).percent
-                vals["ripple std/mean"] += rp.ripple_ratio
-                vals["kurtosis"] += rp.kurtosis
-            out["family statistic"][r] = stat
-            for name, v in vals.items():
-                out[name][r] = v
+        n_r = self.realizations
+        noisy = {k: np.empty((n_r, x.size)) for k, x in record.currents.items()}
+        for r in range(n_r):
+            for k, x in record.currents.items():
+                noisy[k][r] = x + self.rng.normal(scale=noise_sd[k] / 10 ** (snr / 20), size=x.size)
+        out = {ind: np.zeros(n_r) for ind in INDICATORS}
+        for y in domain.transform(noisy, record.angle).values():
+            f, p = psd(y, domain.fs)
+            families, guard = domain.grid(y.shape[-1])
+            out["family statistic"] += np.sum(line_statistics(f, p, families[location], guard), axis=-1)
+            for r in range(n_r):
+                rp = ripple(y[r])
+                out["THD % (MATLAB thd)"][r] += thd(y[r], domain.fs).percent
+                out["ripple std/mean"][r] += rp.ripple_ratio
+                out["kurtosis"][r] += rp.kurtosis
         return out
 
 
@@ -329,6 +309,89 @@ def _compare(healthy: np.ndarray, defect: np.ndarray) -> tuple[float, float, np.
     return roc_auc(hs, ds), float(np.mean(ds > thr)), hs, ds
 
 
+@dataclass
+class _Tables:
+    """The study's results as they accumulate (the fields of :class:`DetectabilityResult`)."""
+
+    auc: dict = field(default_factory=dict)
+    pdet: dict = field(default_factory=dict)
+    limits: dict = field(default_factory=dict)
+    roc: dict = field(default_factory=dict)
+    planet_named: dict = field(default_factory=dict)
+    planet_misnamed: dict = field(default_factory=dict)
+    speed_swing: dict = field(default_factory=dict)
+
+
+def _variation(
+    study: _Study,
+    variation: float,
+    domain_name: str,
+    settings: DiagnosisSettings,
+    grid: dict[str, Any],
+    tables: _Tables,
+    progress: Callable[[str], None] | None,
+) -> None:
+    """Every case of one speed variation, into ``tables``. ``grid``: snrs, sizes, types,
+    locations, the nominal carrier frequency (Hz) and the seed of the swing's shape."""
+    cfg, snrs, sizes = study.config, grid["snrs"], grid["sizes"]
+    tag = f" (swing ±{100 * variation:g} %)" if variation else ""
+    if variation:
+        t, factor = swing_profile(np.random.default_rng([grid["seed"], 1]), study.duration, variation)
+        run_cfg, inputs = swing_inputs(cfg, t, factor)
+    else:
+        run_cfg, inputs = cfg, None
+    if progress:
+        progress("healthy" + tag)
+    healthy = study.run(run_cfg, inputs)
+    frame = angle_frame(cfg, settings, healthy.transducer[1], study.fs)
+    tables.speed_swing[str(float(variation))] = frame.variation
+    domain = _Domain(
+        cfg,
+        settings,
+        healthy.rate,
+        frame.carrier_hz if variation else grid["carrier_hz"],
+        frame if domain_name == "angle" else None,
+    )
+    if variation:  # the ripple about the slowly varying operating point
+        noise_sd = {k: ripple_rms(x, domain.rate, frame.tracking_hz) for k, x in healthy.currents.items()}
+    else:
+        noise_sd = {k: float(np.std(x)) for k, x in healthy.currents.items()}
+    base = {
+        (loc, snr): study.scores(healthy, domain, snr, loc, noise_sd)
+        for loc in grid["locations"]
+        for snr in snrs
+    }
+    for loc in grid["locations"]:
+        for kind in grid["types"]:
+            key = case_key(loc, kind, variation)
+            for name in ("auc", "pdet", "limits"):
+                getattr(tables, name)[key] = {}
+            records = []
+            for size in sizes[kind]:
+                if progress:
+                    progress(f"{loc}/{kind} {size:.3g}{tag}")
+                records.append(study.run(run_cfg.with_defects(equivalent_defect(loc, kind, size)), inputs))
+            if loc == "planet" and cfg.gear_set.n_planets > 1:
+                shares = {str(snr): [study.named(r.transducer, snr) for r in records] for snr in snrs}
+                tables.planet_named[key] = {snr: [r for r, _ in v] for snr, v in shares.items()}
+                tables.planet_misnamed[key] = {snr: [w for _, w in v] for snr, v in shares.items()}
+            for snr in snrs:
+                auc = tables.auc[key][str(snr)] = {ind: [] for ind in INDICATORS}
+                pdet = tables.pdet[key][str(snr)] = {ind: [] for ind in INDICATORS}
+                for i, record in enumerate(records):
+                    d = study.scores(record, domain, snr, loc, noise_sd)
+                    for ind in INDICATORS:
+                        a, pd, hs, ds = _compare(base[loc, snr][ind], d[ind])
+                        auc[ind].append(a)
+                        pdet[ind].append(pd)
+                        if i == len(records) // 2 and snr == snrs[len(snrs) // 2]:
+                            entry = tables.roc.setdefault(key, {"size": sizes[kind][i], "snr": snr})
+                            entry[ind] = roc_curve(hs, ds)
+                tables.limits[key][str(snr)] = {
+                    ind: detection_limit(sizes[kind], pdet[ind]) for ind in INDICATORS
+                }
+
+
 def detectability(
     preset: str = "paper",
     snrs: tuple[float, ...] = (10.0, 20.0, 30.0),
@@ -339,12 +402,33 @@ def detectability(
     duration: float | None = None,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    speed_variations: tuple[float, ...] = (0.0,),
+    domain: str = "angle",
 ) -> DetectabilityResult:
-    """Run the study (see the module docstring) on the bundled ``preset``."""
+    """Run the study (see the module docstring) on the bundled ``preset``.
+
+    ``speed_variations``: the relative swings of the drive within each record (0.08: the set
+    point, or for a torque drive the torque, ±8 %); ``domain``: ``"angle"`` (records resampled to
+    uniform carrier angle with the true carrier angle) or ``"time"`` (as recorded, the lines at
+    the record's mean carrier frequency).
+    """
     from epicycle.config import load_preset
     from epicycle.dynamics.nominal import report
     from epicycle.gears.kinematics import fault_frequencies
 
+    variations = tuple(float(v) for v in speed_variations)
+    if (
+        not variations
+        or any(not 0 <= v <= MAX_VARIATION for v in variations)
+        or len(set(variations)) < len(variations)
+    ):
+        raise ConfigError(
+            f"speed variations must be distinct fractions in [0, {MAX_VARIATION:g}] "
+            f"(0.08 for ±8 %; got {list(speed_variations)})",
+            parameter="speed_variations",
+        )
+    if domain not in ("angle", "time"):
+        raise ConfigError(f"domain must be 'angle' or 'time' (got {domain!r})", parameter="domain")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GeometryWarning)
         cfg = load_preset(preset, {"solver.initial_state": "operating_point"})
@@ -355,66 +439,32 @@ def detectability(
     duration = duration or max(20 / min(ff[k] for k in DEFECT_FREQUENCY.values()), 4.0)
     f_max = (settings.mesh_harmonics + 0.6) * ff["mesh"]
     study = _Study(cfg, duration, max(8 * f_max, 400.0), f_max, realizations, np.random.default_rng(seed))
-    if progress:
-        progress("healthy")
-    healthy, _ = study.run(cfg)
-    rate = next(iter(healthy.values()))[1]
-    n = next(iter(healthy.values()))[0].size
-    families, _ = line_families(cfg, f_c, rate, rate / n, settings)
-    guard = guard_mask(np.fft.rfftfreq(n, 1 / rate), families, ff, rate / n)
-    noise_sd = {k: float(np.std(x)) for k, (x, _) in healthy.items()}
-
-    def scores(signals, snr: float, location: str) -> dict[str, np.ndarray]:
-        return study.scores(signals, snr, families[location], guard, noise_sd, rate)
-
-    sizes = {kind: list(np.geomspace(*TYPES[kind][1], n_sizes)) for kind in types}
-    base_scores = {(loc, snr): scores(healthy, snr, loc) for loc in locations for snr in snrs}
-    auc: dict = {}
-    pdet: dict = {}
-    limits: dict = {}
-    roc: dict = {}
-    planet_named: dict = {}
-    planet_misnamed: dict = {}
-    for loc in locations:
-        for kind in types:
-            key = f"{loc}/{kind}"
-            auc[key], pdet[key], limits[key] = {}, {}, {}
-            runs, transducers = [], []
-            for size in sizes[kind]:
-                if progress:
-                    progress(f"{key} {size:.3g}")
-                currents, transducer = study.run(cfg.with_defects(equivalent_defect(loc, kind, size)))
-                runs.append(currents)
-                transducers.append(transducer)
-            if loc == "planet" and gs.n_planets > 1:
-                shares = {str(snr): [study.named(t, snr) for t in transducers] for snr in snrs}
-                planet_named[key] = {snr: [r for r, _ in v] for snr, v in shares.items()}
-                planet_misnamed[key] = {snr: [w for _, w in v] for snr, v in shares.items()}
-            for snr in snrs:
-                h = base_scores[loc, snr]
-                auc[key][str(snr)] = {ind: [] for ind in INDICATORS}
-                pdet[key][str(snr)] = {ind: [] for ind in INDICATORS}
-                for i, sig in enumerate(runs):
-                    d = scores(sig, snr, loc)
-                    for ind in INDICATORS:
-                        a, pd, hs, ds = _compare(h[ind], d[ind])
-                        auc[key][str(snr)][ind].append(a)
-                        pdet[key][str(snr)][ind].append(pd)
-                        if i == len(runs) // 2 and snr == snrs[len(snrs) // 2]:
-                            roc.setdefault(key, {"size": sizes[kind][i], "snr": snr})[ind] = roc_curve(hs, ds)
-                limits[key][str(snr)] = {
-                    ind: detection_limit(sizes[kind], pdet[key][str(snr)][ind]) for ind in INDICATORS
-                }
+    snrs = tuple(float(s) for s in snrs)
+    grid = {
+        "snrs": snrs,
+        "sizes": {kind: list(np.geomspace(*TYPES[kind][1], n_sizes)) for kind in types},
+        "types": types,
+        "locations": locations,
+        "carrier_hz": f_c,
+        "seed": seed,
+    }
+    tables = _Tables()
+    for v in variations:
+        _variation(study, v, domain, settings, grid, tables, progress)
     return DetectabilityResult(
         preset=preset,
         snrs=list(snrs),
-        sizes=sizes,
-        auc=auc,
-        pd_at_1pct=pdet,
-        limits=limits,
-        roc=roc,
+        sizes=grid["sizes"],
+        auc=tables.auc,
+        pd_at_1pct=tables.pdet,
+        limits=tables.limits,
+        roc=tables.roc,
         realizations=realizations,
         duration=duration,
-        planet_named=planet_named,
-        planet_misnamed=planet_misnamed,
+        planet_named=tables.planet_named,
+        planet_misnamed=tables.planet_misnamed,
+        variations=list(variations),
+        speed_swing=tables.speed_swing,
+        drive="set point" if cfg.controller.enabled else "torque",
+        domain=domain,
     )
