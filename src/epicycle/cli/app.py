@@ -83,6 +83,8 @@ FLAGS = {
     "speed_range": "--speed-range",
     "harmonics": "--harmonics",
     "kind": "--kind",
+    "speed_variations": "--speed-variation",
+    "domain": "--domain",
 }
 
 

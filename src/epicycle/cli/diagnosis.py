@@ -106,10 +106,28 @@ def study_detectability(
     sizes: Annotated[int, typer.Option(help="defect sizes per type")] = 5,
     snr: Annotated[str, typer.Option(help="comma-separated SNRs, dB")] = "10,20,30",
     types: Annotated[str, typer.Option(help="defect types: spall,crack")] = "spall,crack",
+    locations: Annotated[str, typer.Option(help="defect locations: sun,planet,ring")] = "sun,planet,ring",
+    speed_variation: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--speed-variation",
+            help="relative swing of the speed set point (a torque drive: of the torque) within each "
+            "record, e.g. 0,0.02,0.08,0.2 (comma-separated or repeated; default 0: constant speed)",
+        ),
+    ] = None,
+    domain: Annotated[
+        str, typer.Option(help="analyse in the carrier-angle domain (true carrier angle) or the time domain")
+    ] = "angle",
+    duration: Annotated[
+        float | None, typer.Option(help="record length, s (default: 20 periods of the slowest defect line)")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="seed of the noise and of the swing's shape")] = 0,
     as_json: JsonOpt = False,
 ) -> None:
-    """ROC/AUC of the current indicators against defect size and SNR, and detection limits."""
+    """ROC/AUC of the current indicators against defect size, SNR and speed variation, and
+    detection limits."""
     from epicycle.diagnosis.detectability import TYPES, detectability
+    from epicycle.diagnosis.lines import LOCATIONS
     from epicycle.errors import ConfigError
 
     try:
@@ -120,11 +138,37 @@ def study_detectability(
     bad = [k for k in kinds if k not in TYPES]
     if bad or not kinds:
         raise ConfigError(f"--types: unknown type {bad[0] if bad else types!r} (spall, crack)")
+    locs = tuple(t.strip() for t in locations.split(",") if t.strip())
+    bad = [k for k in locs if k not in LOCATIONS]
+    if bad or not locs:
+        raise ConfigError(
+            f"--locations: unknown location {bad[0] if bad else locations!r} (sun, planet, ring)"
+        )
+    texts = [x.strip() for item in speed_variation or ["0"] for x in item.split(",") if x.strip()]
+    try:
+        variations = tuple(float(x) for x in texts)
+    except ValueError:
+        raise ConfigError(
+            f"--speed-variation {','.join(texts)!r}: expected fractions, e.g. 0,0.02,0.08,0.2 (0.08 for ±8 %)"
+        ) from None
     if realizations < 10 or sizes < 2:
         raise ConfigError("--realizations must be ≥ 10 and --sizes ≥ 2")
+    if duration is not None and not duration > 0:
+        raise ConfigError(f"--duration must be > 0 s (got {duration})")
     load(None, preset, None)  # validates the preset name with the usual message
     writable_folder(out_dir)
-    res = detectability(preset, snrs, sizes, kinds, realizations=realizations)
+    res = detectability(
+        preset,
+        snrs,
+        sizes,
+        kinds,
+        locs,
+        realizations=realizations,
+        duration=duration,
+        seed=seed,
+        speed_variations=variations,
+        domain=domain,
+    )
     paths = res.write_report(out_dir)
     if as_json:
         sys.stdout.write(res.to_json() + "\n")

@@ -175,19 +175,40 @@ def swing_inputs(config, t: np.ndarray, factor: np.ndarray) -> tuple[Any, ModelI
 
 
 def ripple_rms(x: np.ndarray, fs: float, cut_hz: float) -> float:
-    """RMS of ``x`` above ``cut_hz`` (zero-phase Butterworth high-pass, scipy.signal): the ripple
-    of a current about its slowly varying operating point.
+    """RMS of ``x`` above ``cut_hz``: the ripple of a current about its slowly varying operating
+    point (the record detrended, high-passed by a zero-phase Butterworth filter, scipy.signal,
+    and ``1/cut_hz`` s at each end, the filter's transients, left out when the record is long
+    enough). At constant speed it is the AC RMS.
 
     Examples
     --------
     >>> t = np.arange(20000) / 1000.0
     >>> x = 5 + 2 * np.sin(2 * np.pi * 0.05 * t) + np.sin(2 * np.pi * 40 * t)
-    >>> round(ripple_rms(x, 1000.0, 1.0), 2)  # the 40 Hz ripple's RMS, not the slow swing's
-    0.71
+    >>> round(ripple_rms(x, 1000.0, 1.0), 3)  # the 40 Hz ripple's RMS, not the slow swing's
+    0.707
     """
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import butter, detrend, sosfiltfilt
 
-    return float(np.std(sosfiltfilt(butter(4, cut_hz, "highpass", fs=fs, output="sos"), x)))
+    y = sosfiltfilt(butter(4, cut_hz, "highpass", fs=fs, output="sos"), detrend(np.asarray(x, dtype=float)))
+    edge = int(fs / cut_hz)
+    return float(np.std(y[edge:-edge] if y.size > 4 * edge else y))
+
+
+def carrier_swing(angle: np.ndarray, fs: float, tracking_hz: float) -> float:
+    """Half the range of the carrier speed over its mean, the speed followed to ``tracking_hz``
+    (what the angle-domain resampling follows: :func:`epicycle.signal.orders.smooth_angle`).
+
+    Examples
+    --------
+    >>> t = np.arange(20000) / 1000.0
+    >>> angle = 2 * np.pi * (t - 0.08 / (2 * np.pi * 0.05) * np.cos(2 * np.pi * 0.05 * t))
+    >>> round(carrier_swing(angle, 1000.0, 0.5), 3)  # speed 1 ± 0.08 rev/s
+    0.08
+    """
+    from epicycle.signal.orders import smooth_angle, speed_profile
+
+    speed = speed_profile(smooth_angle(angle, fs, tracking_hz), fs)
+    return float(0.5 * np.ptp(speed) / np.mean(speed))
 
 
 # ---------------------------------------------------------------------------- the study
@@ -344,7 +365,9 @@ def _variation(
         progress("healthy" + tag)
     healthy = study.run(run_cfg, inputs)
     frame = angle_frame(cfg, settings, healthy.transducer[1], study.fs)
-    tables.speed_swing[str(float(variation))] = frame.variation
+    tables.speed_swing[str(float(variation))] = carrier_swing(
+        healthy.transducer[1], study.fs, frame.tracking_hz
+    )
     domain = _Domain(
         cfg,
         settings,
