@@ -126,7 +126,7 @@ def study_detectability(
 ) -> None:
     """ROC/AUC of the current indicators against defect size, SNR and speed variation, and
     detection limits."""
-    from epicycle.diagnosis.detectability import TYPES, detectability
+    from epicycle.diagnosis.detectability import TYPES, check_axes, detectability
     from epicycle.diagnosis.lines import LOCATIONS
     from epicycle.errors import ConfigError
 
@@ -151,6 +151,7 @@ def study_detectability(
         raise ConfigError(
             f"--speed-variation {','.join(texts)!r}: expected fractions, e.g. 0,0.02,0.08,0.2 (0.08 for ±8 %)"
         ) from None
+    check_axes(variations, domain)
     if realizations < 10 or sizes < 2:
         raise ConfigError("--realizations must be ≥ 10 and --sizes ≥ 2")
     if duration is not None and not duration > 0:

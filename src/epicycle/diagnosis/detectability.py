@@ -53,6 +53,7 @@ __all__ = [
     "INDICATORS",
     "TYPES",
     "DetectabilityResult",
+    "check_axes",
     "detectability",
     "detection_limit",
     "roc_auc",
@@ -415,6 +416,34 @@ def _variation(
                 }
 
 
+def check_axes(speed_variations: tuple[float, ...], domain: str) -> tuple[float, ...]:
+    """The speed variations as floats, checked: distinct fractions in ``[0, MAX_VARIATION]``;
+    ``domain`` ``"angle"`` or ``"time"``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the parameter (``speed_variations`` or ``domain``).
+    """
+    try:
+        variations = tuple(float(v) for v in speed_variations)
+    except (TypeError, ValueError):
+        variations = ()
+    if (
+        not variations
+        or any(not 0 <= v <= MAX_VARIATION for v in variations)
+        or len(set(variations)) < len(variations)
+    ):
+        raise ConfigError(
+            f"speed variations must be distinct fractions in [0, {MAX_VARIATION:g}] "
+            f"(0.08 for ±8 %; got {list(speed_variations)})",
+            parameter="speed_variations",
+        )
+    if domain not in ("angle", "time"):
+        raise ConfigError(f"domain must be 'angle' or 'time' (got {domain!r})", parameter="domain")
+    return variations
+
+
 def detectability(
     preset: str = "paper",
     snrs: tuple[float, ...] = (10.0, 20.0, 30.0),
@@ -439,19 +468,7 @@ def detectability(
     from epicycle.dynamics.nominal import report
     from epicycle.gears.kinematics import fault_frequencies
 
-    variations = tuple(float(v) for v in speed_variations)
-    if (
-        not variations
-        or any(not 0 <= v <= MAX_VARIATION for v in variations)
-        or len(set(variations)) < len(variations)
-    ):
-        raise ConfigError(
-            f"speed variations must be distinct fractions in [0, {MAX_VARIATION:g}] "
-            f"(0.08 for ±8 %; got {list(speed_variations)})",
-            parameter="speed_variations",
-        )
-    if domain not in ("angle", "time"):
-        raise ConfigError(f"domain must be 'angle' or 'time' (got {domain!r})", parameter="domain")
+    variations = check_axes(speed_variations, domain)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GeometryWarning)
         cfg = load_preset(preset, {"solver.initial_state": "operating_point"})

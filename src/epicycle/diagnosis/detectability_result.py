@@ -288,7 +288,7 @@ class DetectabilityResult(Result):
     def to_markdown(self, figures: tuple[str, ...] = ()) -> str:
         """The study's report in Markdown, linking the image files ``figures``."""
         swings = ""
-        if self.variations != [0.0]:
+        if list(self.variations) != [0.0]:
             rows = [
                 f"| ±{100 * v:g} % | {100 * self.speed_swing.get(str(float(v)), float('nan')):.2f} % |"
                 for v in self.variations
