@@ -33,7 +33,8 @@ warnings.simplefilter("ignore")
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import diagnose  # noqa: E402
-from epicycle.io import ModelInputs, Recording  # noqa: E402
+from epicycle.diagnosis.detectability import swing_inputs, swing_profile  # noqa: E402
+from epicycle.io import Recording  # noqa: E402
 
 # depth ranges (m) above the 20 dB detection limits of `epicycle study detectability --preset paper`
 # (1.9 µm sun, 17 µm planet and ring for 14 s records; 60 s records resolve about 2× smaller)
@@ -46,30 +47,19 @@ RANGES = {
 
 def profile(rng: np.random.Generator, duration: float, variation: float):
     """A slow operating swing: two sines at 0.03–0.1 Hz with random phases, peak ±variation."""
-    t = np.linspace(0.0, duration + 1.0, int(20 * (duration + 1)) + 1)
-    f1, f2 = rng.uniform(0.03, 0.06), rng.uniform(0.06, 0.1)
-    shape = np.sin(2 * np.pi * f1 * t + rng.uniform(0, 2 * np.pi)) + 0.5 * np.sin(
-        2 * np.pi * f2 * t + rng.uniform(0, 2 * np.pi)
-    )
-    return t, 1.0 + variation * shape / np.abs(shape).max()
+    return swing_profile(rng, duration, variation, centred=False)
 
 
 def operating(rng: np.random.Generator, base, duration: float, variation: float):
     """The case's configuration and inputs: mean speed (or torque) within ±10 % of nominal and,
     with ``variation``, a swing of the speed-controller's set point or of the input torque."""
     level = rng.uniform(0.9, 1.1)
-    if base.controller.enabled:
-        w = base.controller.set_point * level
-        if not variation:
-            return base.with_overrides({"controller.set_point": w}), None
-        t, s = profile(rng, duration, variation)
-        cfg = base.with_overrides({"controller.set_point": 0.0})
-        return cfg, ModelInputs(set_point_series=(t, w * s))
-    torque = base.motor.torque * level
     if not variation:
-        return base.with_overrides({"motor.torque": torque}), None
+        key = "controller.set_point" if base.controller.enabled else "motor.torque"
+        value = base.controller.set_point if base.controller.enabled else base.motor.torque
+        return base.with_overrides({key: value * level}), None
     t, s = profile(rng, duration, variation)
-    return base.with_overrides({"motor.torque": 0.0}), ModelInputs(torque_series=(t, torque * s))
+    return swing_inputs(base, t, level * s)
 
 
 def ripple_rms(x: np.ndarray, fs: float) -> float:
