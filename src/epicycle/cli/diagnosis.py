@@ -111,12 +111,13 @@ def study_detectability(
         list[str] | None,
         typer.Option(
             "--speed-variation",
+            metavar="V[,V...]",
             help="relative swing of the speed set point (a torque drive: of the torque) within each "
             "record, e.g. 0,0.02,0.08,0.2 (comma-separated or repeated; default 0: constant speed)",
         ),
     ] = None,
     domain: Annotated[
-        str, typer.Option(help="analyse in the carrier-angle domain (true carrier angle) or the time domain")
+        str, typer.Option(help="angle (resampled with the true carrier angle) or time")
     ] = "angle",
     duration: Annotated[
         float | None, typer.Option(help="record length, s (default: 20 periods of the slowest defect line)")

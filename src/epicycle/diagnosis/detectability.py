@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -227,7 +227,15 @@ class _Record:
 @dataclass
 class _Domain:
     """Where one variation's records are analysed: the time domain (lines at ``carrier_hz``) or,
-    with a ``frame``, the carrier-angle domain (lines in carrier orders)."""
+    with a ``frame``, the carrier-angle domain (lines in carrier orders).
+
+    In the angle domain the records are cut to a whole number of mesh periods (the frame's samples
+    per revolution a multiple of Z_r): the mesh harmonics, by far the strongest lines, then fall
+    on bins and the Hann window leaks none of their power into the noise floors of the family
+    lines beside them. Otherwise the floors there depend on where the record's length happens to
+    fall (at 30 dB, half a bin off raises them about threefold near the mesh line), and at each
+    speed variation differently. (The time-domain record at the default length holds 20·Z_p mesh
+    periods of the paper rig's nominal speed: on bins too.)"""
 
     config: Any
     settings: DiagnosisSettings
@@ -247,7 +255,10 @@ class _Domain:
             return series
         flat = {f"{k}/{r}": row for k, rows in series.items() for r, row in enumerate(rows)}
         out = self.frame.record(Recording("study", self.rate, flat, angle)).channels
-        return {k: np.stack([out[f"{k}/{r}"] for r in range(len(rows))]) for k, rows in series.items()}
+        per_mesh = self.frame.samples_per_rev // self.config.gear_set.ring_teeth
+        n = len(next(iter(out.values())))
+        n -= n % per_mesh  # a whole number of mesh periods: the mesh harmonics fall on bins
+        return {k: np.stack([out[f"{k}/{r}"][:n] for r in range(len(rows))]) for k, rows in series.items()}
 
     def grid(self, n: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """The locations' line families and the guard mask of an ``n``-sample series."""
@@ -366,6 +377,8 @@ def _variation(
         progress("healthy" + tag)
     healthy = study.run(run_cfg, inputs)
     frame = angle_frame(cfg, settings, healthy.transducer[1], study.fs)
+    z_r = cfg.gear_set.ring_teeth  # samples per revolution: a multiple of the mesh order (see _Domain)
+    frame = replace(frame, samples_per_rev=z_r * math.ceil(frame.samples_per_rev / z_r))
     tables.speed_swing[str(float(variation))] = carrier_swing(
         healthy.transducer[1], study.fs, frame.tracking_hz
     )
