@@ -232,12 +232,13 @@ class DetectabilityResult(Result):
                         **style,
                     )
                     out = [xv for xv, v in zip(x, lim, strict=True) if v is None]
-                    ax.plot(out, [sizes[-1]] * len(out), ls="none", marker="^", ms=5, color=f"C{i}")
+                    top = sizes[-1] * 1.1**i  # one above the other: which indicators missed
+                    ax.plot(out, [top] * len(out), ls="none", marker="^", ms=5, color=f"C{i}")
             ax.set_title(f"{case} (▲: beyond {sizes[-1]:.3g})", fontsize=8)
             ax.set_xlabel(f"{self.drive} swing, ± %", fontsize=8)
-            ax.set_ylim(sizes[0] / 1.5, sizes[-1] * 1.5)
+            ax.set_ylabel(f"detection limit, {TYPES[split_key(case)[1]][0]}", fontsize=8)
+            ax.set_ylim(sizes[0] / 1.5, sizes[-1] * 1.8)
             ax.grid(True, alpha=0.3)
-        axes[0, 0].set_ylabel(f"detection limit ({', '.join(TYPES[split_key(c)[1]][0] for c in cases[:1])})")
         if cases:
             fig.legend(fontsize=6, loc="lower center", ncol=4)
         fig.tight_layout(rect=(0, 0.2, 1, 1))
