@@ -33,7 +33,7 @@ warnings.simplefilter("ignore")
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import diagnose  # noqa: E402
-from epicycle.diagnosis.detectability import swing_inputs, swing_profile  # noqa: E402
+from epicycle.diagnosis.swing import swing_inputs, swing_profile  # noqa: E402
 from epicycle.io import Recording  # noqa: E402
 
 # depth ranges (m) above the 20 dB detection limits of `epicycle study detectability --preset paper`

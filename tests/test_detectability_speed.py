@@ -12,7 +12,7 @@ import pytest
 from epicycle.cli.app import main
 from epicycle.config import load_preset
 from epicycle.diagnosis import DetectabilityResult, detectability
-from epicycle.diagnosis.detectability import swing_inputs, swing_profile
+from epicycle.diagnosis.swing import swing_inputs, swing_profile
 from epicycle.errors import ConfigError
 from epicycle.results import to_plain
 
