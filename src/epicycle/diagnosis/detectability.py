@@ -18,9 +18,13 @@ diagnosis's business). v = 0 is the configured constant operating point.
 
 Conventions: SNR is the ratio of the current's ripple RMS (its AC RMS at constant speed; with a
 swing, its RMS above the speed-tracking bandwidth, the slow operating swing left out) to the
-noise RMS, in dB; the analysis runs on the current band-limited to (mesh harmonics + 0.6)·f_mesh
-(at the nominal speed), as the diagnosis does; noise is white in *time*, added at the band-limited
-rate with the same spectral density, before the resampling to angle.
+noise RMS, in dB; noise is white in *time*, added to the simulated current at its (decimated)
+rate, before any resampling to angle. The current is decimated towards 4·f_max, f_max = (mesh
+harmonics + 0.6)·f_mesh at the nominal speed, as the diagnosis does; at the study's sample rate of
+8·f_max the factor rounds down to 1, so a time-domain record keeps its noise up to 4·f_max, while
+the resampling to angle low-passes at 1.1·f_max at the highest speed. The family statistic and
+THD, which read spectral densities, do not notice; the ripple ratio and kurtosis, which read the
+whole band, see less noise in the angle domain at the same SNR.
 """
 
 from __future__ import annotations
