@@ -46,6 +46,9 @@ class AngleFrame:
     tracking_hz : float
         Bandwidth of the speed variations the resampling follows, Hz (faster variations of the
         angle are vibration, left in the signal: :func:`epicycle.signal.orders.smooth_angle`).
+    mesh_order : int
+        Carrier order of the mesh frequency (Z_r); ``samples_per_rev`` is a multiple of it (by a
+        5-smooth factor, so that records of whole mesh periods have fast FFT lengths).
     """
 
     samples_per_rev: int
@@ -53,6 +56,7 @@ class AngleFrame:
     carrier_hz: float
     speed_range_hz: tuple[float, float]
     tracking_hz: float
+    mesh_order: int
 
     @property
     def variation(self) -> float:
@@ -71,20 +75,31 @@ class AngleFrame:
         for name, x in recording.channels.items():
             r = resample_to_angle(x, recording.fs, theta, self.samples_per_rev, self.max_order)
             out[name], grid = r.x, r.angle
-        n = fast_length(grid.size)  # a length the FFT handles fast (≈ 1 % shorter at most)
+        n = whole_periods(grid.size, self.samples_per_rev // self.mesh_order)
         return Recording(
             recording.source, float(self.samples_per_rev), {k: v[:n] for k, v in out.items()}, grid[:n]
         )
 
 
-def fast_length(n: int) -> int:
-    """The longest length ≤ ``n`` that :func:`scipy.fft.next_fast_len` accepts as fast."""
+def whole_periods(n: int, period: int) -> int:
+    """The longest length ≤ ``n`` that holds whole periods of ``period`` samples and that
+    :func:`scipy.fft.next_fast_len` accepts as fast.
+
+    A record of whole mesh periods puts the strong mesh line on a bin, where the window's leakage
+    does not reach the sidebands next to it (cut anywhere, its skirt 4 bins away stood 36 dB over
+    the noise and hid a planet spall 2.5× larger).
+
+    Examples
+    --------
+    >>> whole_periods(10_000, 12)
+    9720
+    """
     from scipy.fft import next_fast_len
 
-    m = n
-    while next_fast_len(m, real=True) != m:
+    m = n // period
+    while m > 1 and next_fast_len(m * period, real=True) != m * period:
         m -= 1
-    return m
+    return m * period
 
 
 def analysis_band(config, settings: DiagnosisSettings) -> float:
@@ -164,8 +179,11 @@ def angle_frame(config, settings: DiagnosisSettings, angle: np.ndarray, fs: floa
             f"the carrier speed varies {raw.min():.4g}–{raw.max():.4g} rev/s within the record: "
             "more than the angle domain can resample (a stop, a reversal, or a wrong angle channel)"
         )
-    spr = math.ceil(4 * max_order * max(1.0, ratio / 1.3))
-    return AngleFrame(spr, max_order, mean, (lo, hi), tracking_hz(config, mean))
+    from scipy.fft import next_fast_len
+
+    z_r = config.gear_set.ring_teeth  # a whole (and FFT-friendly) number of samples per mesh period
+    spr = z_r * next_fast_len(math.ceil(4 * max_order * max(1.0, ratio / 1.3) / z_r), real=True)
+    return AngleFrame(spr, max_order, mean, (lo, hi), tracking_hz(config, mean), z_r)
 
 
 def to_angle_domain(
