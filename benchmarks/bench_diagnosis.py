@@ -39,7 +39,8 @@ warnings.simplefilter("ignore")
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import diagnose  # noqa: E402
-from epicycle.diagnosis.swing import swing_inputs, swing_profile  # noqa: E402
+from epicycle.diagnosis.angle import tracking_hz  # noqa: E402
+from epicycle.diagnosis.swing import carrier_swing, swing_inputs, swing_profile  # noqa: E402
 from epicycle.io import Recording  # noqa: E402
 
 # depth ranges (m) above the 20 dB detection limits of `epicycle study detectability --preset paper`
@@ -101,8 +102,9 @@ def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, va
     names += ["vibration"] if vibration else []
     ch = {k: res[k] + rng.normal(scale=ripple_rms(res[k], res.fs) / 10, size=res[k].size) for k in names}
     angle = res["carrier_angle"] if vibration or tacho else None
-    speed = np.gradient(res["carrier_angle"]) * res.fs / (2 * np.pi)
-    swing = 0.5 * np.ptp(speed[int(res.fs) :: int(res.fs / 20)]) / np.mean(speed)  # after 1 s, at 20 Hz
+    swing = carrier_swing(
+        res["carrier_angle"], res.fs, tracking_hz(base, float(np.mean(res["carrier_speed"])) / (2 * np.pi))
+    )
     return Recording("held-out", res.fs, ch, angle), truth, sim_time, swing
 
 

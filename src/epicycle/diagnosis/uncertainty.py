@@ -217,7 +217,8 @@ def model_spread(base: tuple[float, float], runs: list[tuple[float, float, float
 def widen(value: float, noise: tuple[float, float], log_sd: float) -> tuple[float, float]:
     """The 95 % interval of ``value`` from its noise interval ``noise`` (relative low, high) and a
     model-form spread of ``log_sd`` in log: each side's log half-width and ``1.96·log_sd`` in
-    quadrature.
+    quadrature. A noise interval reaching 0 (the noise alone could explain the power) keeps 0 as
+    its low end.
 
     Examples
     --------
@@ -227,10 +228,12 @@ def widen(value: float, noise: tuple[float, float], log_sd: float) -> tuple[floa
     >>> lo, hi = widen(2.0, (1.0, 1.0), 0.1)
     >>> round(hi / 2, 4) == round(math.exp(1.96 * 0.1), 4)
     True
+    >>> widen(1.0, (0.0, 1.2), 0.1)[0]
+    0.0
     """
-    lo, hi = math.log(noise[0]), math.log(noise[1])
     m = Z95 * log_sd
-    return value * math.exp(-math.hypot(lo, m)), value * math.exp(math.hypot(hi, m))
+    low = value * math.exp(-math.hypot(math.log(noise[0]), m)) if noise[0] > 0 else 0.0
+    return low, value * math.exp(math.hypot(math.log(noise[1]), m))
 
 
 def line_excess(spectra, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
