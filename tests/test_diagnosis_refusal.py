@@ -203,6 +203,29 @@ def test_nrel_records_fit_nrel(nrel, nrel_run):
         assert fits(Recording("t", rec.fs, rec.channels, nrel_run["carrier_angle"]), nrel) == []
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="known defect: the mesh-line check runs in the time domain, where a ±7 % swing smears "
+    "nrel-5mw's third mesh harmonic below the 15 dB asked of it; it belongs in the angle domain",
+)
+def test_a_swinging_nrel_record_with_a_tacho_fits_nrel(nrel):
+    """With the carrier speed swinging, the search around the third mesh harmonic is widened by
+    the swing and can reach the stronger first one: a mesh harmonic, not a sign of a wrong sample
+    rate (the held-out benchmark refused a record at ±13 % so)."""
+    from epicycle import ModelInputs
+
+    t = np.linspace(0.0, 31.0, 621)
+    torque = nrel.motor.torque * (1 + 0.3 * np.sin(2 * np.pi * 0.05 * t))
+    run = simulate(
+        nrel.with_overrides({"motor.torque": 0.0}), 30.0, 400.0, inputs=ModelInputs(torque_series=(t, torque))
+    )
+    rec = noisy(run, np.random.default_rng(3), ("generator_current",), angle=True)
+    assert speed_spread(rec.carrier_angle, rec.fs) > 0.07
+    res = diagnose(rec, nrel)
+    assert res.status == "diagnosed", res.not_applicable_reason
+    assert not res.detected
+
+
 def test_speed_spread_widens_the_line_search():
     t = np.arange(200000) / 1000.0
     angle = 2 * np.pi * (0.5 * t - 0.5 * 0.08 / (2 * np.pi * 0.05) * np.cos(2 * np.pi * 0.05 * t))

@@ -162,7 +162,7 @@ def _line_peaks(x: np.ndarray, fs: float, f_line: float, half: float) -> tuple[f
     return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k])
 
 
-def mesh_line_misfit(recording, config, carrier_hz: float) -> str | None:
+def mesh_line_misfit(recording, config, carrier_hz: float, unit: str = "Hz") -> str | None:
     """Why no current shows the mesh line where the kinematics put it at ``carrier_hz`` (see the
     module docstring), or None. With a carrier angle ``carrier_hz`` places the line; without, it
     was read from the strongest peak near the nominal line, which must then be a line, and not a
@@ -181,18 +181,20 @@ def mesh_line_misfit(recording, config, carrier_hz: float) -> str | None:
     name = "mesh line" if harm == 1 else f"mesh line ({harm} × f_mesh)"
     if 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300)) < LINE_PROMINENCE_DB:
         if from_angle:
-            where = f"at {f_line:.4g} Hz"
+            where = f"at {f_line:.4g} {unit}"
         else:
             nominal = harm * config.gear_set.ring_teeth * (_nominal_carrier_hz(config) or carrier_hz)
             where = f"within ±{100 * SEARCH_BAND:.0f} % of {nominal:.4g} Hz"
-        return f"{name} expected {where} not found (strongest line {f_top:.4g} Hz)"
+        return f"{name} expected {where} not found (strongest line {f_top:.4g} {unit})"
     bins = 2 * recording.fs / next(iter(recording.channels.values())).size
+    f_m = f_line / harm  # a mesh harmonic is where the kinematics put a line, however strong
+    mesh = any(abs(f_top - h * f_m) <= max(half * h / harm, bins) for h in range(1, 7))
     for k in (2, 3, 4):
         below = abs(f_top - f_line / k) <= max(half, bins)
-        if below and harm % k and p_top > 10 * peak:
+        if below and harm % k and p_top > 10 * peak and not mesh:
             return (
-                f"the {name} found at {f_line:.4g} Hz is harmonic {k} of a line 10 dB stronger at "
-                f"{f_top:.4g} Hz, which the kinematics do not put there (is the sample rate right?)"
+                f"the {name} found at {f_line:.4g} {unit} is harmonic {k} of a line 10 dB stronger at "
+                f"{f_top:.4g} {unit}, which the kinematics do not put there (is the sample rate right?)"
             )
     return None
 
