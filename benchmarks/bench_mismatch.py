@@ -53,6 +53,7 @@ from mismatch import SHAPES, mismatched_defect, perturbed_config, te_area  # noq
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import DiagnosisSettings, analyse, diagnose  # noqa: E402
+from epicycle.diagnosis.angle import angle_frame  # noqa: E402
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS, line_families  # noqa: E402
 from epicycle.diagnosis.severity import (  # noqa: E402
     config_at_speed,
@@ -180,11 +181,13 @@ def equivalent_truth(machine, truth, res, rec) -> float | None:
     families = {k: np.asarray(v) for k, v in res.families.items()}
     loc = truth["loc"]
 
-    def excess(config) -> float:
+    settings = DiagnosisSettings(realizations=1)
+
+    def excess(config) -> float:  # in the carrier-angle domain, as the diagnosis reads (orders)
         r = simulated_recording(config, duration, fs, list(CHANNELS))
-        r = Recording("truth", r.fs, r.channels)
+        r = angle_frame(machine, settings, r.carrier_angle, r.fs).record(r)
         given = {"thresholds": dict.fromkeys(LOCATIONS, 1.0), "families": families}
-        return analyse(r, machine, DiagnosisSettings(realizations=1), res.carrier_hz, **given)["excess"][loc]
+        return analyse(r, machine, settings, 1.0, **given)["excess"][loc]
 
     measured = excess(at_speed.with_defects(truth["defect"]))
 
