@@ -233,6 +233,17 @@ def test_cli_bad_data_exit_2_and_nothing_written(tmp_path, capsys, content):
     assert not report.exists()
 
 
+def test_cli_reports_severity_and_te_area_of_a_defect(tmp_path, capsys, paper):
+    run = simulate(paper.with_defects(Spall(gear="ring", tooth=12, depth=12e-6)), 30.0, 4000.0)
+    path = tmp_path / "rec.parquet"
+    run.save(path)
+    assert main(["diagnose", str(path), "--preset", "paper"]) == 0
+    out = capsys.readouterr().out
+    assert "DEFECT on the ring" in out
+    assert "severity (equivalent depth of a 10° raised-cosine spall" in out
+    assert "TE area per engagement (shape-independent):" in out and "µm·mm" in out
+
+
 def test_short_record_and_cli_errors(tmp_path, capsys, paper):
     run = simulate(paper, 1.0, 2000.0)
     short = tmp_path / "short.parquet"
