@@ -82,8 +82,7 @@ def test_ridge_path_follows_a_line_below_the_frame_maximum_of_the_noise():
     assert np.mean(np.abs(ridge_path(score) - truth) <= 1) > 0.95
 
 
-@pytest.fixture(scope="module")
-def swinging():
+def swinging_run(*defects):
     """The paper rig following a ±8 % set-point swing at 0.05 Hz, 30 s at 4 kHz, noise-free."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GeometryWarning)
@@ -91,8 +90,13 @@ def swinging():
     w0 = rig.controller.set_point
     t = np.linspace(0.0, 31.0, 621)
     inputs = ModelInputs(set_point_series=(t, w0 * (1 + 0.08 * np.sin(2 * np.pi * 0.05 * t))))
-    run = simulate(rig.with_overrides({"controller.set_point": 0.0}), 30.0, 4000.0, inputs=inputs)
-    return rig, run
+    damaged = rig.with_overrides({"controller.set_point": 0.0}).with_defects(*defects)
+    return rig, simulate(damaged, 30.0, 4000.0, inputs=inputs)
+
+
+@pytest.fixture(scope="module")
+def swinging():
+    return swinging_run()
 
 
 def test_the_tacholess_angle_follows_the_simulated_carrier(swinging):
@@ -143,15 +147,7 @@ def test_healthy_swinging_records_keep_the_false_alarm_rate_in_the_angle_domain(
 def test_a_swinging_sun_spall_is_found_in_the_angle_domain_and_missed_in_time():
     from epicycle.config import Spall
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GeometryWarning)
-        rig = load_preset("paper", {"solver.initial_state": "operating_point"})
-    w0 = rig.controller.set_point
-    t = np.linspace(0.0, 31.0, 621)
-    inputs = ModelInputs(set_point_series=(t, w0 * (1 + 0.08 * np.sin(2 * np.pi * 0.05 * t))))
-    spall = Spall(gear="sun", tooth=4, depth=4e-6)
-    damaged = rig.with_overrides({"controller.set_point": 0.0}).with_defects(spall)
-    run = simulate(damaged, 30.0, 4000.0, inputs=inputs)
+    rig, run = swinging_run(Spall(gear="sun", tooth=4, depth=4e-6))
     rec = noisy(run, np.random.default_rng(1), angle=True, snr=40)
     settings = DiagnosisSettings()
     frame = angle_frame(rig, settings, rec.carrier_angle, rec.fs)

@@ -99,12 +99,8 @@ def diagnose_cmd(
         if res.severity is not None:
             lo, hi = res.severity_interval
             out.print(f"severity ({res.severity_kind}): {res.severity:.3g} [{lo:.3g}, {hi:.3g}]")
-        if res.te_area is not None and res.te_area_interval is not None:
-            lo, hi = res.te_area_interval
-            out.print(
-                f"TE area per engagement (shape-independent): {res.te_area * 1e9:.3g} µm·mm "
-                f"[{lo * 1e9:.3g}, {hi * 1e9:.3g}] along the line of action"
-            )
+        if res.te_area_text:
+            out.print(f"TE area per engagement (shape-independent): {res.te_area_text}")
         if res.crack_text:
             out.print(f"if it is a root crack: {res.crack_text}")
     if out_path is not None:

@@ -91,6 +91,21 @@ def current_indicators(
     return ind
 
 
+def check_length(recording, config, carrier_hz: float) -> None:
+    """Raise :class:`DataError` when ``recording`` holds fewer than 5 periods of the lowest defect
+    frequency at ``carrier_hz`` (its own units: s and Hz, or revolutions and orders)."""
+    from epicycle.gears.kinematics import fault_frequencies
+
+    gs = config.gear_set
+    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
+    lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
+    if recording.duration < 5 / lowest:
+        raise DataError(
+            f"{recording.source}: record of {recording.duration:.3g} s holds fewer than 5 periods "
+            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s"
+        )
+
+
 def analyse(
     recording,
     config,
@@ -145,12 +160,7 @@ def analyse(
     resolution = rate / n
     computed, ff = line_families(config, carrier_hz, rate, resolution, settings)
     families = computed if families is None else {k: np.asarray(v, dtype=float) for k, v in families.items()}
-    lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
-    if recording.duration < 5 / lowest:
-        raise DataError(
-            f"{recording.source}: record of {recording.duration:.3g} s holds fewer than 5 periods "
-            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s"
-        )
+    check_length(recording, config, carrier_hz)
     spectra = {k: psd(x, rate) for k, (x, _) in dec.items()}
     f0 = next(iter(spectra.values()))[0]
     guard = guard_mask(f0, families, ff, resolution)

@@ -8,7 +8,7 @@ import warnings
 
 import numpy as np
 
-from epicycle.diagnosis.analysis import analyse
+from epicycle.diagnosis.analysis import analyse, check_length
 from epicycle.diagnosis.angle import carrier_angle, to_angle_domain
 from epicycle.diagnosis.applicability import check_channels, misfits
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
@@ -74,19 +74,6 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
     with warnings.catch_warnings():  # derived configurations repeat the warnings already shown
         warnings.simplefilter("ignore", GeometryWarning)
         return _diagnose(recording, config, baseline, settings or DiagnosisSettings())
-
-
-def check_length(recording, config, carrier_hz: float) -> None:
-    """Raise :class:`DataError` when ``recording`` holds fewer than 5 periods of the lowest defect
-    frequency at ``carrier_hz``."""
-    gs = config.gear_set
-    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
-    lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
-    if recording.duration < 5 / lowest:
-        raise DataError(
-            f"{recording.source}: record of {recording.duration:.3g} s holds fewer than 5 periods "
-            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s"
-        )
 
 
 def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisResult:

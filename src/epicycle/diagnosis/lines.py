@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 from epicycle.diagnosis.settings import DiagnosisSettings
-from epicycle.signal import psd
 
 LOCATIONS = ("sun", "planet", "ring")
 # the key of each location's defect frequency in :func:`epicycle.gears.kinematics.fault_frequencies`
@@ -96,27 +95,6 @@ def excess_power(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndar
     """Σ over the lines of (lobe power − the noise expected in the lobe), units², each floored at 0."""
     noise = lobe_noise(f, p, lines, guard)
     return float(np.sum(np.clip(lobe_powers(f, p, lines) - noise, 0, None)))
-
-
-def noise_level(x: np.ndarray, fs: float, f_max: float | None = None) -> float:
-    """Standard deviation of the white noise whose density matches the record's noise floor below
-    ``f_max`` (default: the whole band): √(median PSD / ln 2 × fs/2).
-
-    The median ignores the lines; a periodogram bin of white noise is exponentially distributed,
-    so its median is ln 2 times its mean, which the division undoes (without it the level reads
-    √ln 2 ≈ 0.83 of σ and the severity interval, which draws its noise at this level, runs narrow).
-    A record low-passed below its Nyquist frequency (an angle-domain record) needs ``f_max``: its
-    empty upper band would pull the median down.
-
-    Examples
-    --------
-    >>> x = np.random.default_rng(0).normal(scale=2.0, size=20000)
-    >>> abs(noise_level(x, 100.0) / 2.0 - 1.0) < 0.05
-    True
-    """
-    f, p = psd(x, fs)
-    band = (f > 0) & (f <= (f_max if f_max is not None else f[-1]))
-    return float(math.sqrt(np.median(p[band]) / math.log(2.0) * fs / 2))
 
 
 def line_families(

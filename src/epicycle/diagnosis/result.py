@@ -238,6 +238,17 @@ class DiagnosisResult(Result):
             return f"a stiffness loss ≥ {MAX_CRACK_LOSS:g} (no crack of that gear's tooth explains it)"
         return f"stiffness loss {loss:.3g} of the tooth's mesh (95 % interval {lo:.3g} – {hi:.3g})"
 
+    @property
+    def te_area_text(self) -> str | None:
+        """The transmission-error area per engagement in words (None when there is none)."""
+        if self.te_area is None or self.te_area_interval is None:
+            return None
+        lo, hi = self.te_area_interval
+        return (
+            f"{self.te_area * 1e9:.3g} µm·mm along the line of action (95 % interval "
+            f"{lo * 1e9:.3g} – {hi * 1e9:.3g})"
+        )
+
     def to_markdown(self) -> str:
         """A short report: the decision, the statistics per location, planet, severity, indicators."""
         lines = [f"# Diagnosis of {self.source}", ""]
@@ -273,13 +284,9 @@ class DiagnosisResult(Result):
             if self.severity_noise_interval is not None:
                 lo, hi = self.severity_noise_interval
                 lines.append(f"From the record's noise alone the interval would be {lo:.3g} – {hi:.3g}.")
-            if self.te_area is not None and self.te_area_interval is not None:
-                lo, hi = self.te_area_interval
-                lines.append(
-                    f"Transmission-error area per engagement (shape-independent size): "
-                    f"{self.te_area * 1e9:.3g} µm·mm along the line of action (95 % interval "
-                    f"{lo * 1e9:.3g} – {hi * 1e9:.3g})."
-                )
+            if self.te_area_text:
+                what = "Transmission-error area per engagement (shape-independent size)"
+                lines.append(f"{what}: {self.te_area_text}.")
             if self.crack_text:
                 lines.append(f"If it is a root crack: {self.crack_text}.")
         lines += ["", "Indicators:", ""]
