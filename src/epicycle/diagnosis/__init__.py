@@ -4,9 +4,11 @@ name the planet (from the currents' mesh phase or a ring transducer's vibration)
 Method (every step is a stated convention):
 
 1. **Operating point** (:mod:`~epicycle.diagnosis.speed`). The carrier frequency ``f_c`` comes from
-   a carrier angle when the record has one (mean slope), else from the strongest mesh line of the
-   currents within ±20 % of the nominal: the lowest mesh harmonic that reaches the rotational
-   response (``l·Z_s ≡ 0 mod N``).
+   a carrier angle when the record has one (least-squares slope), else from the strongest mesh line
+   of the currents within ±20 % of the nominal: the lowest mesh harmonic that reaches the
+   rotational response (``l·Z_s ≡ 0 mod N``). Then the record is checked against the
+   configuration (:mod:`~epicycle.diagnosis.applicability`: sample rate, speed, mesh line, current
+   levels); a record that does not fit is returned as ``status = "not applicable"``, undiagnosed.
 2. **Families** (:mod:`~epicycle.diagnosis.lines`). For each location (sun, planet, ring) the lines
    ``k·f_d`` (k = 1…4) and the sidebands ``l·f_m + k·f_d`` (l = 1, 2; k = ±1…±3), where f_d is the
    location's defect frequency (physics-notes §6). Lines within 2.5 frequency bins of a mesh

@@ -14,10 +14,10 @@ def estimate_carrier_hz(recording, config) -> tuple[float, str]:
     """Carrier frequency (Hz) of ``recording`` and how it was found.
 
     From the carrier angle when the record has one (its least-squares slope over the record: end
-    points alone carry the angle's noise and glitches); else from the
-    strongest line of the summed current spectra within ±20 % of the nominal mesh line that reaches
-    the rotational response (the lowest mesh harmonic ``l`` with ``l·Z_s ≡ 0 mod N``), refined by a
-    parabola through the log powers of its bin and the two neighbours.
+    points alone carry the angle's noise and glitches); else from the strongest line of the summed
+    current spectra within ±20 % of the nominal mesh line that reaches the rotational response (the
+    lowest mesh harmonic ``l`` with ``l·Z_s ≡ 0 mod N``), refined by a parabola through the log
+    powers of its bin and the two neighbours.
 
     Raises
     ------
