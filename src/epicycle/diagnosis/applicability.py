@@ -34,6 +34,7 @@ import math
 
 import numpy as np
 
+from epicycle.diagnosis.lines import decimate
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.errors import DataError
 from epicycle.signal import psd
@@ -148,8 +149,9 @@ def speed_spread(angle: np.ndarray, fs: float) -> float:
 
 def _line_peaks(x: np.ndarray, fs: float, f_line: float, half: float) -> tuple[float, float, float, float]:
     """(the peak PSD within ±``half`` of ``f_line``, the median PSD around that band, the strongest
-    bin's frequency and PSD between 0.25 and 2.5 × ``f_line``)."""
-    f, p = psd(x, fs)
+    bin's frequency and PSD between 0.25 and 2.5 × ``f_line``), from the record low-passed and
+    down-sampled to about 10 × ``f_line`` (:func:`~epicycle.diagnosis.lines.decimate`)."""
+    f, p = psd(*decimate(x, fs, 2.5 * f_line))
     df = f[1] - f[0]
     half = max(half, LINE_BINS * df)
     dist = np.abs(f - f_line)
