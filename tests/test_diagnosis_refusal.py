@@ -19,7 +19,7 @@ from conftest import noisy
 from epicycle import load_preset, simulate
 from epicycle.cli.app import main
 from epicycle.diagnosis import DiagnosisResult, DiagnosisSettings, diagnose
-from epicycle.diagnosis.applicability import misfits, speed_spread
+from epicycle.diagnosis.applicability import misfits
 from epicycle.diagnosis.severity import config_at_speed
 from epicycle.io import Recording, read_recording
 
@@ -203,11 +203,23 @@ def test_nrel_records_fit_nrel(nrel, nrel_run):
         assert fits(Recording("t", rec.fs, rec.channels, nrel_run["carrier_angle"]), nrel) == []
 
 
-def test_speed_spread_widens_the_line_search():
-    t = np.arange(200000) / 1000.0
-    angle = 2 * np.pi * (0.5 * t - 0.5 * 0.08 / (2 * np.pi * 0.05) * np.cos(2 * np.pi * 0.05 * t))
-    assert speed_spread(angle, 1000.0) == pytest.approx(0.08, rel=0.02)  # ±8 %
-    assert speed_spread(2 * np.pi * 0.5 * t, 1000.0) < 1e-12
+def test_a_record_at_varying_speed_with_a_carrier_angle_fits(nrel, tmp_path):
+    """The issue's rotor torque, ±15 % at 0.03 and 0.11 Hz: the carrier runs at 1.21–1.38 rad/s
+    and the mesh line (3 × f_mesh, 34 Hz) smears over ±2.4 Hz of a 60 s record. With the noise at
+    20 dB of the whole AC part (the slow current swing included) it stands 10 dB over the floor;
+    resampled to uniform carrier angle, 12 dB, and it is the strongest line there."""
+    import pandas as pd
+
+    t = np.arange(0.0, 61.0, 0.05)
+    wave = 1 + 0.15 * (np.sin(2 * np.pi * 0.03 * t) + np.sin(2 * np.pi * 0.11 * t))
+    pd.DataFrame({"time": t, "torque": nrel.motor.torque * wave}).to_csv(tmp_path / "tq.csv", index=False)
+    varying = nrel.with_overrides({"motor.torque": 0.0, "motor.torque_file": str(tmp_path / "tq.csv")})
+    run = simulate(varying, 60.0, 400.0)
+    w = run["carrier_speed"]
+    assert 0.12 < (w.max() - w.min()) / w.mean() < 0.15
+    rec = noisy(run, np.random.default_rng(15), ("generator_current",))
+    assert fits(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), nrel) == []
+    assert "not found" in fits(rec, nrel)[0]  # without an angle the smeared line is refused
 
 
 # ---------------------------------------------------------------------------- the result

@@ -11,12 +11,16 @@ The checks, each with its tolerance (module constants):
 2. **Speed.** The carrier turns forwards and within ±25 % of the configuration's nominal speed
    (when it has one).
 3. **Mesh line.** The mesh harmonic ``l·f_m`` that reaches the shafts (``l·Z_s ≡ 0 mod N``) stands
-   in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins,
-   widened by the speed's own variation over the record when a carrier angle shows one) at least
-   15 dB over the median spectrum around it. A noise spectrum's largest bin among the few hundred
-   of the ±20 % search band reaches about 10 dB; the mesh line of the records the tests use stands
-   46–62 dB high. When the speed comes from a carrier angle, this places the line; when it was
-   read from the line itself, it says whether there was a line at all.
+   in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins)
+   at least 15 dB over the median spectrum around it. A noise spectrum's largest bin among the
+   few hundred of the ±20 % search band reaches about 10 dB; the mesh line of the healthy records
+   the tests use stands 46–62 dB high. Without a carrier angle the speed was read from that peak,
+   so the check says whether there was a line at all, and the line must not be harmonic 2–4 of a
+   line 10 dB stronger that is no mesh harmonic (a sample rate off by 2 makes one). With a carrier
+   angle the angle places the line; the spectrum is then taken in the angle domain (the record
+   resampled to uniform carrier angle), so that a speed varying within the record does not smear
+   it, and 10 dB suffice when the peak is also the strongest line between 0.25 and 2.5 × the
+   expected one (noise puts its largest bin there about once in a hundred records).
 4. **Current levels.** A channel that varies must be a current the configured model carries (a
    prescribed-torque motor has none), and its mean magnitude lies within ×1/3…×3 of the
    operating point's current at the record's speed
@@ -41,6 +45,7 @@ from epicycle.signal import psd
 
 __all__ = [
     "MODEL_CURRENTS",
+    "angle_resampled",
     "check_channels",
     "current_level_misfits",
     "mesh_line_misfit",
@@ -56,6 +61,7 @@ SPEED_RANGE = 0.25  # the carrier within ±25 % of the nominal speed
 LINE_TOLERANCE = 0.01  # the mesh line within ±1 % of where the kinematics put it
 LINE_BINS = 3  # ... and at least ±3 bins
 LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum around it
+STRONGEST_LINE_DB = 10.0  # ... or, placed by a carrier angle, ≥ 10 dB and the strongest of 0.25–2.5 ×
 SEARCH_BAND = 0.20  # the speed estimate's search band about the nominal mesh line
 LEVEL_FACTOR = 3.0  # mean current within ×1/3 … ×3 of the operating point's
 
@@ -128,30 +134,39 @@ def speed_misfit(config, carrier_hz: float, source: str) -> str | None:
     return None
 
 
-def speed_spread(angle: np.ndarray, fs: float) -> float:
-    """The carrier speed's largest relative departure from its mean over the record, from the
-    angle's slope over 1 s windows (0 at constant speed; 0 for records shorter than 3 s).
+def angle_resampled(x: np.ndarray, fs: float, angle: np.ndarray, f_max: float) -> tuple[np.ndarray, float]:
+    """``x`` low-passed to ``f_max`` and down-sampled (:func:`~epicycle.diagnosis.lines.decimate`),
+    then interpolated linearly onto as many uniform steps of the carrier ``angle``: at the same
+    rate, a line of carrier order ``o`` sits at ``o·f_c``, ``f_c`` the mean carrier frequency,
+    however the speed varied.
 
     Examples
     --------
-    >>> t = np.arange(10000) / 100.0
-    >>> round(speed_spread(2 * np.pi * (0.5 * t + 0.05 * np.sin(0.1 * t)), 100.0), 3)
-    0.01
+    >>> t = np.arange(20000) / 1000.0
+    >>> angle = 2 * np.pi * (0.5 * t + 0.05 * np.sin(0.5 * t))  # speed ±5 %
+    >>> y, rate = angle_resampled(np.sin(40 * angle), 1000.0, angle, 50.0)
+    >>> f = np.fft.rfftfreq(y.size, 1 / rate)
+    >>> f_c = (angle[-1] - angle[0]) / (2 * np.pi * (t[-1] - t[0]))  # mean carrier frequency
+    >>> round(float(f[np.argmax(np.abs(np.fft.rfft(y)))] / f_c), 1)  # a line at order 40
+    40.0
     """
-    step = max(round(fs), 1)
-    a = np.asarray(angle, dtype=float)[::step]
-    if a.size < 4:
-        return 0.0
-    w = np.diff(a)
-    mean = (a[-1] - a[0]) / (a.size - 1)
-    return float(np.max(np.abs(w - mean)) / mean) if mean > 0 else 0.0
+    y, rate = decimate(x, fs, f_max)
+    a = np.asarray(angle, dtype=float)[:: max(round(fs / rate), 1)][: y.size]
+    return np.interp(np.linspace(a[0], a[-1], a.size), a, y[: a.size]), rate  # same count, same span
 
 
-def _line_peaks(x: np.ndarray, fs: float, f_line: float, half: float) -> tuple[float, float, float, float]:
+def _line_peaks(
+    x: np.ndarray, fs: float, angle: np.ndarray | None, f_line: float, half: float
+) -> tuple[float, float, float, float, bool]:
     """(the peak PSD within ±``half`` of ``f_line``, the median PSD around that band, the strongest
-    bin's frequency and PSD between 0.25 and 2.5 × ``f_line``), from the record low-passed and
-    down-sampled to about 10 × ``f_line`` (:func:`~epicycle.diagnosis.lines.decimate`)."""
-    f, p = psd(*decimate(x, fs, 2.5 * f_line))
+    bin's frequency and PSD between 0.25 and 2.5 × ``f_line``, whether that bin lies within the
+    band), from the record low-passed and
+    down-sampled to about 10 × ``f_line`` (:func:`~epicycle.diagnosis.lines.decimate`) and, with a
+    carrier ``angle``, resampled to uniform angle (:func:`angle_resampled`)."""
+    if angle is None:
+        f, p = psd(*decimate(x, fs, 2.5 * f_line))
+    else:
+        f, p = psd(*angle_resampled(x, fs, angle, 2.5 * f_line))
     df = f[1] - f[0]
     half = max(half, LINE_BINS * df)
     dist = np.abs(f - f_line)
@@ -160,28 +175,29 @@ def _line_peaks(x: np.ndarray, fs: float, f_line: float, half: float) -> tuple[f
     wide = (f >= 0.25 * f_line) & (f <= 2.5 * f_line)
     k = np.flatnonzero(wide)[np.argmax(p[wide])] if wide.any() else 0
     if not band.any() or not around.any():
-        return 0.0, 1.0, float(f[k]), float(p[k])
-    return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k])
+        return 0.0, 1.0, float(f[k]), float(p[k]), False
+    return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k]), bool(band[k])
 
 
 def mesh_line_misfit(recording, config, carrier_hz: float) -> str | None:
     """Why no current shows the mesh line where the kinematics put it at ``carrier_hz`` (see the
-    module docstring), or None. With a carrier angle ``carrier_hz`` places the line; without, it
-    was read from the strongest peak near the nominal line, which must then be a line, and not a
-    harmonic of a line 10 dB stronger that is no mesh harmonic (as a sample rate off by 2 makes)."""
+    module docstring), or None. With a carrier angle ``carrier_hz`` places the line (in the angle
+    domain); without, it was read from the strongest peak near the nominal line, which must then
+    be a line, and not a harmonic of a line 10 dB stronger that is no mesh harmonic (as a sample
+    rate off by 2 makes)."""
     harm = _mesh_harmonic(config)
     f_line = harm * config.gear_set.ring_teeth * carrier_hz
-    from_angle = recording.carrier_angle is not None
-    spread = speed_spread(recording.carrier_angle, recording.fs) if from_angle else 0.0
-    half = (LINE_TOLERANCE + spread) * f_line
-    peaks = [
-        _line_peaks(x, recording.fs, f_line, half) for x in recording.channels.values() if np.ptp(x) > 0
-    ]
+    angle = recording.carrier_angle
+    from_angle = angle is not None
+    half = LINE_TOLERANCE * f_line
+    currents = [x for x in recording.channels.values() if np.ptp(x) > 0]
+    peaks = [_line_peaks(x, recording.fs, angle, f_line, half) for x in currents]
     if not peaks:
         return None  # every channel constant: analyse() says so
-    peak, floor, f_top, p_top = max(peaks, key=lambda v: v[0] / max(v[1], 1e-300))
+    peak, floor, f_top, p_top, strongest = max(peaks, key=lambda v: v[0] / max(v[1], 1e-300))
     name = "mesh line" if harm == 1 else f"mesh line ({harm} × f_mesh)"
-    if 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300)) < LINE_PROMINENCE_DB:
+    prominence = 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300))
+    if prominence < LINE_PROMINENCE_DB and not (from_angle and strongest and prominence >= STRONGEST_LINE_DB):
         if from_angle:
             where = f"at {f_line:.4g} Hz"
         else:
