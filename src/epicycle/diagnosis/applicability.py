@@ -45,7 +45,6 @@ from epicycle.signal import psd
 
 __all__ = [
     "MODEL_CURRENTS",
-    "angle_resampled",
     "check_channels",
     "current_level_misfits",
     "mesh_line_misfit",
@@ -134,39 +133,40 @@ def speed_misfit(config, carrier_hz: float, source: str) -> str | None:
     return None
 
 
-def angle_resampled(x: np.ndarray, fs: float, angle: np.ndarray, f_max: float) -> tuple[np.ndarray, float]:
-    """``x`` low-passed to ``f_max`` and down-sampled (:func:`~epicycle.diagnosis.lines.decimate`),
-    then interpolated linearly onto as many uniform steps of the carrier ``angle``: at the same
-    rate, a line of carrier order ``o`` sits at ``o·f_c``, ``f_c`` the mean carrier frequency,
-    however the speed varied.
+def _spectra(recording, config, settings: DiagnosisSettings, f_line: float) -> tuple[list, float, bool]:
+    """The (frequency, PSD) of each varying current for the mesh-line check, the Hz of one unit of
+    their frequency axis, and whether that axis is in carrier orders. Without a carrier angle, in
+    Hz, the record low-passed and down-sampled to about 10 × ``f_line``
+    (:func:`~epicycle.diagnosis.lines.decimate`); with one, in orders, the record resampled to
+    uniform carrier angle as the diagnosis does it (:func:`~epicycle.diagnosis.angle.angle_frame`,
+    its band widened to 2.5 × the line where the sample rate allows), so that a varying speed does
+    not smear the line."""
+    import dataclasses
 
-    Examples
-    --------
-    >>> t = np.arange(20000) / 1000.0
-    >>> angle = 2 * np.pi * (0.5 * t + 0.05 * np.sin(0.5 * t))  # speed ±5 %
-    >>> y, rate = angle_resampled(np.sin(40 * angle), 1000.0, angle, 50.0)
-    >>> f = np.fft.rfftfreq(y.size, 1 / rate)
-    >>> f_c = (angle[-1] - angle[0]) / (2 * np.pi * (t[-1] - t[0]))  # mean carrier frequency
-    >>> round(float(f[np.argmax(np.abs(np.fft.rfft(y)))] / f_c), 1)  # a line at order 40
-    40.0
-    """
-    y, rate = decimate(x, fs, f_max)
-    a = np.asarray(angle, dtype=float)[:: max(round(fs / rate), 1)][: y.size]
-    return np.interp(np.linspace(a[0], a[-1], a.size), a, y[: a.size]), rate  # same count, same span
+    from epicycle.diagnosis.angle import angle_frame
+    from epicycle.io import Recording
+
+    currents = {k: x for k, x in recording.channels.items() if np.ptp(x) > 0}
+    angle = recording.carrier_angle
+    if angle is not None:
+        frame = angle_frame(config, settings, angle, recording.fs)
+        order = f_line / frame.carrier_hz if frame.carrier_hz > 0 else math.inf
+        r_max = float(np.max(np.diff(angle))) * recording.fs / (2 * math.pi)  # rev/s, the fastest step
+        top = min(2.5 * order, 0.4 * recording.fs / (1.1 * r_max))
+        if top >= 1.2 * order:
+            spr = math.ceil(frame.samples_per_rev * top / frame.max_order)
+            frame = dataclasses.replace(frame, max_order=top, samples_per_rev=spr)
+            orders = frame.record(Recording(recording.source, recording.fs, currents, angle))
+            return [psd(x, orders.fs) for x in orders.channels.values()], frame.carrier_hz, True
+    return [psd(*decimate(x, recording.fs, 2.5 * f_line)) for x in currents.values()], 1.0, False
 
 
 def _line_peaks(
-    x: np.ndarray, fs: float, angle: np.ndarray | None, f_line: float, half: float
+    f: np.ndarray, p: np.ndarray, f_line: float, half: float
 ) -> tuple[float, float, float, float, bool]:
     """(the peak PSD within ±``half`` of ``f_line``, the median PSD around that band, the strongest
     bin's frequency and PSD between 0.25 and 2.5 × ``f_line``, whether that bin lies within the
-    band), from the record low-passed and
-    down-sampled to about 10 × ``f_line`` (:func:`~epicycle.diagnosis.lines.decimate`) and, with a
-    carrier ``angle``, resampled to uniform angle (:func:`angle_resampled`)."""
-    if angle is None:
-        f, p = psd(*decimate(x, fs, 2.5 * f_line))
-    else:
-        f, p = psd(*angle_resampled(x, fs, angle, 2.5 * f_line))
+    band)."""
     df = f[1] - f[0]
     half = max(half, LINE_BINS * df)
     dist = np.abs(f - f_line)
@@ -179,34 +179,34 @@ def _line_peaks(
     return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k]), bool(band[k])
 
 
-def mesh_line_misfit(recording, config, carrier_hz: float) -> str | None:
+def mesh_line_misfit(recording, config, carrier_hz: float, settings: DiagnosisSettings) -> str | None:
     """Why no current shows the mesh line where the kinematics put it at ``carrier_hz`` (see the
-    module docstring), or None. With a carrier angle ``carrier_hz`` places the line (in the angle
-    domain); without, it was read from the strongest peak near the nominal line, which must then
-    be a line, and not a harmonic of a line 10 dB stronger that is no mesh harmonic (as a sample
-    rate off by 2 makes)."""
+    module docstring), or None. With a carrier angle the angle places the line (in the angle
+    domain); without, ``carrier_hz`` was read from the strongest peak near the nominal line, which
+    must then be a line, and not a harmonic of a line 10 dB stronger that is no mesh harmonic."""
     harm = _mesh_harmonic(config)
-    f_line = harm * config.gear_set.ring_teeth * carrier_hz
-    angle = recording.carrier_angle
-    from_angle = angle is not None
-    half = LINE_TOLERANCE * f_line
-    currents = [x for x in recording.channels.values() if np.ptp(x) > 0]
-    peaks = [_line_peaks(x, recording.fs, angle, f_line, half) for x in currents]
-    if not peaks:
+    order = harm * config.gear_set.ring_teeth
+    f_line = order * carrier_hz
+    from_angle = recording.carrier_angle is not None
+    spectra, unit, in_orders = _spectra(recording, config, settings, f_line)
+    if not spectra:
         return None  # every channel constant: analyse() says so
+    at = order if in_orders else f_line  # where the line is, in the spectra's unit
+    peaks = [_line_peaks(f, p, at, LINE_TOLERANCE * at) for f, p in spectra]
     peak, floor, f_top, p_top, strongest = max(peaks, key=lambda v: v[0] / max(v[1], 1e-300))
+    f_top *= unit
     name = "mesh line" if harm == 1 else f"mesh line ({harm} × f_mesh)"
     prominence = 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300))
-    if prominence < LINE_PROMINENCE_DB and not (from_angle and strongest and prominence >= STRONGEST_LINE_DB):
+    if prominence < LINE_PROMINENCE_DB and not (in_orders and strongest and prominence >= STRONGEST_LINE_DB):
         if from_angle:
             where = f"at {f_line:.4g} Hz"
         else:
-            nominal = harm * config.gear_set.ring_teeth * (_nominal_carrier_hz(config) or carrier_hz)
+            nominal = order * (_nominal_carrier_hz(config) or carrier_hz)
             where = f"within ±{100 * SEARCH_BAND:.0f} % of {nominal:.4g} Hz"
         return f"{name} expected {where} not found (strongest line {f_top:.4g} Hz)"
-    bins = 2 * recording.fs / next(iter(recording.channels.values())).size
+    resolution = 2 * unit * (spectra[0][0][1] - spectra[0][0][0])
     for k in (2, 3, 4):
-        below = abs(f_top - f_line / k) <= max(half, bins)
+        below = abs(f_top - f_line / k) <= max(LINE_TOLERANCE * f_line, resolution)
         if below and harm % k and p_top > 10 * peak:
             return (
                 f"the {name} found at {f_line:.4g} Hz is harmonic {k} of a line 10 dB stronger at "
@@ -286,5 +286,5 @@ def misfits(
     ):
         if reason:
             return [reason]
-    line = mesh_line_misfit(recording, config, carrier_hz)
+    line = mesh_line_misfit(recording, config, carrier_hz, settings)
     return ([line] if line else []) + current_level_misfits(recording, config, carrier_hz)
