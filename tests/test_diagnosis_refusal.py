@@ -222,6 +222,29 @@ def test_a_record_at_varying_speed_with_a_carrier_angle_fits(nrel, tmp_path):
     assert "not found" in fits(rec, nrel)[0]  # without an angle the smeared line is refused
 
 
+def test_a_record_swinging_20_percent_without_an_angle_fits(paper):
+    """The set point swinging ±20 % (0.045 and 0.07 Hz, as benchmarks/bench_diagnosis.py draws it)
+    smears the mesh line over the whole ±20 % search band: its highest peak stands 13 dB over the
+    floor, but the band holds 37 dB more power than the noise around it (noise at 20 dB of the
+    ripple above 1 Hz)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from epicycle.io import ModelInputs
+
+    t = np.linspace(0.0, 61.0, 1221)
+    shape = np.sin(2 * np.pi * 0.045 * t + 1.0) + 0.5 * np.sin(2 * np.pi * 0.07 * t + 2.0)
+    swing = paper.controller.set_point * (1 + 0.2 * shape / np.abs(shape).max())
+    cfg = paper.with_overrides({"controller.set_point": 0.0})
+    run = simulate(cfg, 60.0, 2000.0, inputs=ModelInputs(set_point_series=(t, swing)))
+    rng = np.random.default_rng(16)
+    highpass = butter(4, 1.0, "highpass", fs=run.fs, output="sos")
+    channels = {
+        k: run[k] + rng.normal(scale=np.std(sosfiltfilt(highpass, run[k])) / 10, size=run[k].size)
+        for k in ("motor_current", "generator_current")
+    }
+    assert fits(Recording("t", run.fs, channels), paper) == []
+
+
 # ---------------------------------------------------------------------------- the result
 def test_a_not_applicable_result_round_trips_reports_and_plots(tmp_path, paper):
     run = simulate(paper, 20.0, 100.0)

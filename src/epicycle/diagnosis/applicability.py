@@ -14,13 +14,16 @@ The checks, each with its tolerance (module constants):
    in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins)
    at least 15 dB over the median spectrum around it. A noise spectrum's largest bin among the
    few hundred of the ±20 % search band reaches about 10 dB; the mesh line of the healthy records
-   the tests use stands 46–62 dB high. Without a carrier angle the speed was read from that peak,
-   so the check says whether there was a line at all, and the line must not be harmonic 2–4 of a
-   line 10 dB stronger that is no mesh harmonic (a sample rate off by 2 makes one). With a carrier
-   angle the angle places the line; the spectrum is then taken in the angle domain (the record
-   resampled to uniform carrier angle), so that a speed varying within the record does not smear
-   it, and 10 dB suffice when the peak is also the strongest line between 0.25 and 2.5 × the
-   expected one (noise puts its largest bin there about once in a hundred records).
+   the tests use stands 46–62 dB high at constant speed. Without a carrier angle the speed was
+   read from that peak, so the check says whether there was a line at all; a speed varying within
+   the record smears the line over the search band, so it also passes when the band holds 10 dB
+   more power than the noise around it (healthy records swinging ±20 %: 35–37 dB; noise, other
+   machines, wrong sample rates: below 1 dB). The line must not be harmonic 2–4 of a line 10 dB
+   stronger that is no mesh harmonic (a sample rate off by 2 makes one). With a carrier angle the
+   angle places the line; the spectrum is then taken in the angle domain (the record resampled to
+   uniform carrier angle), where a varying speed does not smear it, and 10 dB suffice when the
+   peak is also the strongest line between 0.25 and 2.5 × the expected one (noise puts its largest
+   bin there about once in a hundred records).
 4. **Current levels.** A channel that varies must be a current the configured model carries (a
    prescribed-torque motor has none), and its mean magnitude lies within ×1/3…×3 of the
    operating point's current at the record's speed
@@ -61,6 +64,7 @@ LINE_TOLERANCE = 0.01  # the mesh line within ±1 % of where the kinematics put 
 LINE_BINS = 3  # ... and at least ±3 bins
 LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum around it
 STRONGEST_LINE_DB = 10.0  # ... or, placed by a carrier angle, ≥ 10 dB and the strongest of 0.25–2.5 ×
+SMEARED_LINE_DB = 10.0  # ... or, without an angle, ≥ 10 dB more power in the search band than noise
 SEARCH_BAND = 0.20  # the speed estimate's search band about the nominal mesh line
 LEVEL_FACTOR = 3.0  # mean current within ×1/3 … ×3 of the operating point's
 
@@ -179,6 +183,17 @@ def _line_peaks(
     return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k]), bool(band[k])
 
 
+def _band_excess_db(f: np.ndarray, p: np.ndarray, f_nominal: float) -> float:
+    """Power within ±20 % of ``f_nominal`` over the noise expected there (the median PSD at 30–60 %
+    off, divided by ln 2: a white-noise periodogram's median is ln 2 times its mean), dB."""
+    off = np.abs(f / f_nominal - 1)
+    band, outside = off <= SEARCH_BAND, (off > 1.5 * SEARCH_BAND) & (off < 3 * SEARCH_BAND)
+    if not band.any() or not outside.any():
+        return -math.inf
+    noise = float(np.median(p[outside])) / math.log(2) * int(band.sum())
+    return 10 * math.log10(max(float(np.sum(p[band])), 1e-300) / max(noise, 1e-300))
+
+
 def mesh_line_misfit(recording, config, carrier_hz: float, settings: DiagnosisSettings) -> str | None:
     """Why no current shows the mesh line where the kinematics put it at ``carrier_hz`` (see the
     module docstring), or None. With a carrier angle the angle places the line (in the angle
@@ -197,12 +212,15 @@ def mesh_line_misfit(recording, config, carrier_hz: float, settings: DiagnosisSe
     f_top *= unit
     name = "mesh line" if harm == 1 else f"mesh line ({harm} × f_mesh)"
     prominence = 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300))
-    if prominence < LINE_PROMINENCE_DB and not (in_orders and strongest and prominence >= STRONGEST_LINE_DB):
-        if from_angle:
-            where = f"at {f_line:.4g} Hz"
-        else:
-            nominal = order * (_nominal_carrier_hz(config) or carrier_hz)
-            where = f"within ±{100 * SEARCH_BAND:.0f} % of {nominal:.4g} Hz"
+    nominal = order * (_nominal_carrier_hz(config) or carrier_hz)
+    if in_orders:
+        found = prominence >= LINE_PROMINENCE_DB or (strongest and prominence >= STRONGEST_LINE_DB)
+    else:  # a line, or the power of one smeared over the search band by a varying speed
+        excess = max(_band_excess_db(f, p, nominal) for f, p in spectra)
+        found = prominence >= LINE_PROMINENCE_DB or excess >= SMEARED_LINE_DB
+    if not found:
+        where = f"within ±{100 * SEARCH_BAND:.0f} % of {nominal:.4g} Hz"
+        where = f"at {f_line:.4g} Hz" if from_angle else where
         return f"{name} expected {where} not found (strongest line {f_top:.4g} Hz)"
     resolution = 2 * unit * (spectra[0][0][1] - spectra[0][0][0])
     for k in (2, 3, 4):
