@@ -141,28 +141,31 @@ def _spectra(recording, config, settings: DiagnosisSettings, f_line: float) -> t
     """The (frequency, PSD) of each varying current for the mesh-line check, the Hz of one unit of
     their frequency axis, and whether that axis is in carrier orders. Without a carrier angle, in
     Hz, the record low-passed and down-sampled to about 10 × ``f_line``
-    (:func:`~epicycle.diagnosis.lines.decimate`); with one, in orders, the record resampled to
+    (:func:`~epicycle.diagnosis.lines.decimate`); with one, in orders, that record resampled to
     uniform carrier angle as the diagnosis does it (:func:`~epicycle.diagnosis.angle.angle_frame`,
-    its band widened to 2.5 × the line where the sample rate allows), so that a varying speed does
-    not smear the line."""
+    its band widened to 2.5 × the line where the rate allows), so that a varying speed does not
+    smear the line."""
     import dataclasses
 
     from epicycle.diagnosis.angle import angle_frame
     from epicycle.io import Recording
 
-    currents = {k: x for k, x in recording.channels.items() if np.ptp(x) > 0}
-    angle = recording.carrier_angle
-    if angle is not None:
-        frame = angle_frame(config, settings, angle, recording.fs)
+    low = {k: decimate(x, recording.fs, 2.5 * f_line) for k, x in recording.channels.items() if np.ptp(x) > 0}
+    if recording.carrier_angle is not None and low:
+        rate = next(iter(low.values()))[1]
+        n = next(iter(low.values()))[0].size
+        angle = recording.carrier_angle[:: max(round(recording.fs / rate), 1)][:n]  # decimate keeps x[::q]
+        frame = angle_frame(config, settings, angle, rate)
         order = f_line / frame.carrier_hz if frame.carrier_hz > 0 else math.inf
-        r_max = float(np.max(np.diff(angle))) * recording.fs / (2 * math.pi)  # rev/s, the fastest step
-        top = min(2.5 * order, 0.4 * recording.fs / (1.1 * r_max))
+        r_max = float(np.max(np.diff(angle))) * rate / (2 * math.pi)  # rev/s, the fastest step
+        top = min(2.5 * order, 0.4 * rate / (1.1 * r_max))
         if top >= 1.2 * order:
             spr = math.ceil(frame.samples_per_rev * top / frame.max_order)
             frame = dataclasses.replace(frame, max_order=top, samples_per_rev=spr)
-            orders = frame.record(Recording(recording.source, recording.fs, currents, angle))
+            decimated = Recording(recording.source, rate, {k: y for k, (y, _) in low.items()}, angle)
+            orders = frame.record(decimated)
             return [psd(x, orders.fs) for x in orders.channels.values()], frame.carrier_hz, True
-    return [psd(*decimate(x, recording.fs, 2.5 * f_line)) for x in currents.values()], 1.0, False
+    return [psd(y, rate) for y, rate in low.values()], 1.0, False
 
 
 def _line_peaks(
