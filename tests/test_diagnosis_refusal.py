@@ -225,8 +225,8 @@ def test_a_record_at_varying_speed_with_a_carrier_angle_fits(nrel, tmp_path):
 def test_a_record_swinging_20_percent_without_an_angle_fits(paper):
     """The set point swinging ±20 % (0.045 and 0.07 Hz, as benchmarks/bench_diagnosis.py draws it)
     smears the mesh line over the whole ±20 % search band: its highest peak stands 13 dB over the
-    floor, but the band holds 37 dB more power than the noise around it (noise at 20 dB of the
-    ripple above 1 Hz)."""
+    floor, but the band holds more than 6 dB more power than either band of its width beside it
+    (noise at 20 dB of the ripple above 1 Hz)."""
     from scipy.signal import butter, sosfiltfilt
 
     from epicycle.io import ModelInputs

@@ -16,10 +16,10 @@ The checks, each with its tolerance (module constants):
    few hundred of the ±20 % search band reaches about 10 dB; the mesh line of the healthy records
    the tests use stands 46–62 dB high at constant speed. Without a carrier angle the speed was
    read from that peak, so the check says whether there was a line at all; a speed varying within
-   the record smears the line over the search band, so it also passes when the band holds 10 dB
-   more power than the noise around it (healthy records swinging ±20 %: 35–37 dB; noise, other
-   machines, wrong sample rates: below 1 dB). The line must not be harmonic 2–4 of a line 10 dB
-   stronger that is no mesh harmonic (a sample rate off by 2 makes one). With a carrier angle the
+   the record smears the line over the search band, so it also passes when the band holds 6 dB
+   more power than each band of its width beside it (healthy records swinging ±20 %: 11–19 dB;
+   noise, other machines, wrong sample rates: ≤ 0.5 dB). The line must not be harmonic 2–4 of a
+   line 10 dB stronger that is no mesh harmonic (a sample rate off by 2 makes one). With a carrier angle the
    angle places the line; the spectrum is then taken in the angle domain (the record resampled to
    uniform carrier angle), where a varying speed does not smear it, and 10 dB suffice when the
    peak is also the strongest line between 0.25 and 2.5 × the expected one (noise puts its largest
@@ -64,7 +64,7 @@ LINE_TOLERANCE = 0.01  # the mesh line within ±1 % of where the kinematics put 
 LINE_BINS = 3  # ... and at least ±3 bins
 LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum around it
 STRONGEST_LINE_DB = 10.0  # ... or, placed by a carrier angle, ≥ 10 dB and the strongest of 0.25–2.5 ×
-SMEARED_LINE_DB = 10.0  # ... or, without an angle, ≥ 10 dB more power in the search band than noise
+SMEARED_LINE_DB = 6.0  # ... or, without an angle, the search band's power ≥ 6 dB over each side's
 SEARCH_BAND = 0.20  # the speed estimate's search band about the nominal mesh line
 LEVEL_FACTOR = 3.0  # mean current within ×1/3 … ×3 of the operating point's
 
@@ -187,14 +187,18 @@ def _line_peaks(
 
 
 def _band_excess_db(f: np.ndarray, p: np.ndarray, f_nominal: float) -> float:
-    """Power within ±20 % of ``f_nominal`` over the noise expected there (the median PSD at 30–60 %
-    off, divided by ln 2: a white-noise periodogram's median is ln 2 times its mean), dB."""
-    off = np.abs(f / f_nominal - 1)
-    band, outside = off <= SEARCH_BAND, (off > 1.5 * SEARCH_BAND) & (off < 3 * SEARCH_BAND)
-    if not band.any() or not outside.any():
+    """Power within ±20 % of ``f_nominal`` over the larger of the powers in the bands of the same
+    width just below and just above, dB: a line smeared over the band stands out of both, noise
+    does not, nor a line, or its leakage, that lies beside the band."""
+    off = f / f_nominal - 1
+    width = 2 * SEARCH_BAND
+    band = np.abs(off) <= SEARCH_BAND
+    below = (off < -SEARCH_BAND) & (off >= -SEARCH_BAND - width)
+    above = (off > SEARCH_BAND) & (off <= SEARCH_BAND + width)
+    if not (band.any() and below.any() and above.any()):
         return -math.inf
-    noise = float(np.median(p[outside])) / math.log(2) * int(band.sum())
-    return 10 * math.log10(max(float(np.sum(p[band])), 1e-300) / max(noise, 1e-300))
+    beside = max(float(np.sum(p[below])), float(np.sum(p[above])), 1e-300)
+    return 10 * math.log10(max(float(np.sum(p[band])), 1e-300) / beside)
 
 
 def mesh_line_misfit(recording, config, carrier_hz: float, settings: DiagnosisSettings) -> str | None:
