@@ -16,14 +16,14 @@ The checks, each with its tolerance (module constants):
    few hundred of the ±20 % search band reaches about 10 dB; the mesh line of the healthy records
    the tests use stands 46–62 dB high at constant speed. Without a carrier angle the speed was
    read from that peak, so the check says whether there was a line at all; a speed varying within
-   the record smears the line over the search band, so it also passes when the band holds 6 dB
-   more power than each band of its width beside it (healthy records swinging ±20 %: 11–19 dB;
-   noise, other machines, wrong sample rates: ≤ 0.5 dB). The line must not be harmonic 2–4 of a
-   line 10 dB stronger that is no mesh harmonic (a sample rate off by 2 makes one). With a carrier angle the
-   angle places the line; the spectrum is then taken in the angle domain (the record resampled to
-   uniform carrier angle), where a varying speed does not smear it, and 10 dB suffice when the
-   peak is also the strongest line between 0.25 and 2.5 × the expected one (noise puts its largest
-   bin there about once in a hundred records).
+   the record smears the line, so it also passes when the band of the plausible speeds (±25 %)
+   holds 6 dB more power than each band of its width beside it (figures in docs/diagnosis.md).
+   The line must not be harmonic 2–4 of a line 10 dB stronger that is no mesh harmonic (a sample
+   rate off by 2 makes one). With a carrier angle the angle places the line; the spectrum is then
+   taken in the angle domain (the record resampled to uniform carrier angle), where a varying
+   speed does not smear it, and 10 dB suffice when the peak is also the strongest line between
+   0.25 and 2.5 × the expected one (noise puts its largest bin there about once in a hundred
+   records).
 4. **Current levels.** A channel that varies must be a current the configured model carries (a
    prescribed-torque motor has none), and its mean magnitude lies within ×1/3…×3 of the
    operating point's current at the record's speed
@@ -64,7 +64,7 @@ LINE_TOLERANCE = 0.01  # the mesh line within ±1 % of where the kinematics put 
 LINE_BINS = 3  # ... and at least ±3 bins
 LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum around it
 STRONGEST_LINE_DB = 10.0  # ... or, placed by a carrier angle, ≥ 10 dB and the strongest of 0.25–2.5 ×
-SMEARED_LINE_DB = 6.0  # ... or, without an angle, the search band's power ≥ 6 dB over each side's
+SMEARED_LINE_DB = 6.0  # ... or, without an angle, the ±25 % band's power ≥ 6 dB over each side's
 SEARCH_BAND = 0.20  # the speed estimate's search band about the nominal mesh line
 LEVEL_FACTOR = 3.0  # mean current within ×1/3 … ×3 of the operating point's
 
@@ -187,14 +187,14 @@ def _line_peaks(
 
 
 def _band_excess_db(f: np.ndarray, p: np.ndarray, f_nominal: float) -> float:
-    """Power within ±20 % of ``f_nominal`` over the larger of the powers in the bands of the same
-    width just below and just above, dB: a line smeared over the band stands out of both, noise
-    does not, nor a line, or its leakage, that lies beside the band."""
+    """Power within ±25 % (the plausible speeds) of ``f_nominal`` over the larger of the powers in
+    the bands of the same width just below and just above, dB: a line smeared over the band
+    stands out of both, noise does not, nor a line, or its leakage, that lies beside the band."""
     off = f / f_nominal - 1
-    width = 2 * SEARCH_BAND
-    band = np.abs(off) <= SEARCH_BAND
-    below = (off < -SEARCH_BAND) & (off >= -SEARCH_BAND - width)
-    above = (off > SEARCH_BAND) & (off <= SEARCH_BAND + width)
+    width = 2 * SPEED_RANGE
+    band = np.abs(off) <= SPEED_RANGE
+    below = (off < -SPEED_RANGE) & (off >= -SPEED_RANGE - width)
+    above = (off > SPEED_RANGE) & (off <= SPEED_RANGE + width)
     if not (band.any() and below.any() and above.any()):
         return -math.inf
     beside = max(float(np.sum(p[below])), float(np.sum(p[above])), 1e-300)
