@@ -7,6 +7,9 @@
     python benchmarks/bench_diagnosis.py --vibration --locations planet --cases 24 --healthy 24 --duration 30
     python benchmarks/bench_diagnosis.py --set gear_set.planet_teeth=33 --set gear_set.ring_teeth=84 \
         --set gear_set.strict=false --cases 24 --healthy 24   # N divides Z_p: shared lines
+    python benchmarks/bench_diagnosis.py --tacho --locations planet --flanks sun,ring,both \
+        --planet-um 5,40 --set gear_set.sun_teeth=19 --set gear_set.planet_teeth=17 \
+        --set gear_set.ring_teeth=56 --set gear_set.strict=false --cases 24 --healthy 0
 
 Held-out cases use seeds 10 000 and up, which no test or tuning uses: random location (sun,
 planet, ring), tooth and planet, spall depth log-uniform in a range above the detection limit that
@@ -16,6 +19,9 @@ localisation rate, share of severities within ±25 %, false alarms on healthy ca
 wall time of one diagnosis (severity fit included) against the time to simulate the record. With
 --vibration the records also carry the ring transducer's vibration (20 dB) and the carrier angle,
 and the located planet cases report whether the planet was named right, wrong, or not at all.
+With --tacho and no vibration the planet is named from the currents' mesh phase, which needs
+planets whose meshes are not in phase (the paper's 18/87 teeth are: use --set to change the tooth
+counts); --flanks draws the damaged flank of a planet pit, --planet-um the planet pits' depths.
 """
 
 from __future__ import annotations
@@ -33,7 +39,9 @@ warnings.simplefilter("ignore")
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import diagnose  # noqa: E402
-from epicycle.io import ModelInputs, Recording  # noqa: E402
+from epicycle.diagnosis.angle import tracking_hz  # noqa: E402
+from epicycle.diagnosis.swing import carrier_swing, swing_inputs, swing_profile  # noqa: E402
+from epicycle.io import Recording  # noqa: E402
 
 # depth ranges (m) above the 20 dB detection limits of `epicycle study detectability --preset paper`
 # (1.9 µm sun, 17 µm planet and ring for 14 s records; 60 s records resolve about 2× smaller)
@@ -46,30 +54,19 @@ RANGES = {
 
 def profile(rng: np.random.Generator, duration: float, variation: float):
     """A slow operating swing: two sines at 0.03–0.1 Hz with random phases, peak ±variation."""
-    t = np.linspace(0.0, duration + 1.0, int(20 * (duration + 1)) + 1)
-    f1, f2 = rng.uniform(0.03, 0.06), rng.uniform(0.06, 0.1)
-    shape = np.sin(2 * np.pi * f1 * t + rng.uniform(0, 2 * np.pi)) + 0.5 * np.sin(
-        2 * np.pi * f2 * t + rng.uniform(0, 2 * np.pi)
-    )
-    return t, 1.0 + variation * shape / np.abs(shape).max()
+    return swing_profile(rng, duration, variation, centred=False)
 
 
 def operating(rng: np.random.Generator, base, duration: float, variation: float):
     """The case's configuration and inputs: mean speed (or torque) within ±10 % of nominal and,
     with ``variation``, a swing of the speed-controller's set point or of the input torque."""
     level = rng.uniform(0.9, 1.1)
-    if base.controller.enabled:
-        w = base.controller.set_point * level
-        if not variation:
-            return base.with_overrides({"controller.set_point": w}), None
-        t, s = profile(rng, duration, variation)
-        cfg = base.with_overrides({"controller.set_point": 0.0})
-        return cfg, ModelInputs(set_point_series=(t, w * s))
-    torque = base.motor.torque * level
     if not variation:
-        return base.with_overrides({"motor.torque": torque}), None
+        key = "controller.set_point" if base.controller.enabled else "motor.torque"
+        value = base.controller.set_point if base.controller.enabled else base.motor.torque
+        return base.with_overrides({key: value * level}), None
     t, s = profile(rng, duration, variation)
-    return base.with_overrides({"motor.torque": 0.0}), ModelInputs(torque_series=(t, torque * s))
+    return swing_inputs(base, t, level * s)
 
 
 def ripple_rms(x: np.ndarray, fs: float) -> float:
@@ -80,7 +77,7 @@ def ripple_rms(x: np.ndarray, fs: float) -> float:
     return float(np.std(sosfiltfilt(butter(4, 1.0, "highpass", fs=fs, output="sos"), x)))
 
 
-def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, variation, tacho):
+def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, variation, tacho, flanks):
     cfg, inputs = operating(rng, base, duration, variation)
     truth = None
     if defect:
@@ -89,13 +86,15 @@ def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, va
         gs = base.gear_set
         z = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[loc]
         tooth = int(rng.integers(1, z + 1))
-        spall = (
-            Spall(gear="planet", planet=int(rng.integers(1, 4)), tooth=tooth, depth=depth)
-            if loc == "planet"
-            else Spall(gear=loc, tooth=tooth, depth=depth)
-        )
+        if loc == "planet":
+            flank = flanks[0] if len(flanks) == 1 else str(rng.choice(flanks))  # one flank: no draw
+            spall = Spall(
+                gear="planet", planet=int(rng.integers(1, 4)), tooth=tooth, depth=depth, flank=flank
+            )
+        else:
+            spall = Spall(gear=loc, tooth=tooth, depth=depth)
         cfg = cfg.with_defects(spall)
-        truth = (loc, depth, spall.planet)
+        truth = (loc, depth, spall.planet, spall.flank)
     t0 = time.perf_counter()
     res = simulate(cfg, duration, fs, inputs=inputs)
     sim_time = time.perf_counter() - t0
@@ -103,8 +102,9 @@ def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, va
     names += ["vibration"] if vibration else []
     ch = {k: res[k] + rng.normal(scale=ripple_rms(res[k], res.fs) / 10, size=res[k].size) for k in names}
     angle = res["carrier_angle"] if vibration or tacho else None
-    speed = np.gradient(res["carrier_angle"]) * res.fs / (2 * np.pi)
-    swing = 0.5 * np.ptp(speed[int(res.fs) :: int(res.fs / 20)]) / np.mean(speed)  # after 1 s, at 20 Hz
+    swing = carrier_swing(
+        res["carrier_angle"], res.fs, tracking_hz(base, float(np.mean(res["carrier_speed"])) / (2 * np.pi))
+    )
     return Recording("held-out", res.fs, ch, angle), truth, sim_time, swing
 
 
@@ -129,6 +129,8 @@ def main() -> None:
         "(torque drive) within each record, two sines at 0.03-0.1 Hz",
     )
     ap.add_argument("--tacho", action="store_true", help="give the diagnosis the carrier angle")
+    ap.add_argument("--flanks", default="sun", help="flanks a planet pit is drawn on (sun, ring, both)")
+    ap.add_argument("--planet-um", default=None, help="planet pit depth range, µm (MIN,MAX)")
     ap.add_argument(
         "--set", action="append", default=[], metavar="FIELD=VALUE", help="override the paper preset"
     )
@@ -136,6 +138,9 @@ def main() -> None:
     locations = args.locations.split(",")
     overrides = dict(item.split("=", 1) for item in args.set)
     base = load_preset(args.preset, {"solver.initial_state": "operating_point", **overrides})
+    ranges = dict(RANGES[args.preset])
+    if args.planet_um:
+        ranges["planet"] = tuple(float(x) * 1e-6 for x in args.planet_um.split(","))
     rng = np.random.default_rng(10_000)
     located = sized = alarms = 0
     named = {"right": 0, "wrong": 0, "abstained": 0}
@@ -146,7 +151,7 @@ def main() -> None:
         rec, truth, sim_time, swing = case(
             rng,
             base,
-            RANGES[args.preset],
+            ranges,
             defect,
             args.duration,
             args.fs,
@@ -154,6 +159,7 @@ def main() -> None:
             args.vibration,
             args.variation,
             args.tacho,
+            args.flanks.split(","),
         )
         swings.append(swing)
         t0 = time.perf_counter()
@@ -173,7 +179,11 @@ def main() -> None:
             print(
                 f"case {i:3d}: {truth[0]:6s} {truth[1] * 1e6:6.2f} µm -> "
                 f"{res.location or 'none':6s} {res.severity * 1e6 if res.severity else float('nan'):6.2f} µm"
-                + (f", planet {truth[2]} -> {res.planet or 'none'}" if truth[0] == "planet" else "")
+                + (
+                    f", planet {truth[2]} ({truth[3]}) -> {res.planet or 'none'}"
+                    if truth[0] == "planet"
+                    else ""
+                )
                 + f"  ({times[-1]:.1f} s)",
                 flush=True,
             )
@@ -205,10 +215,11 @@ def main() -> None:
             f"planet named (located planet cases): right {named['right']}, wrong {named['wrong']}, "
             f"abstained {named['abstained']}"
         )
-    print(
-        f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
-        "designed false-alarm rate 1 %)"
-    )
+    if nh:
+        print(
+            f"false alarms (healthy): {alarms}/{nh} = {100 * alarms / nh:.1f} %   (target ≤ 2 %; "
+            "designed false-alarm rate 1 %)"
+        )
     print(
         f"diagnosis wall time: median {statistics.median(times):.1f} s, max {max(times):.1f} s "
         f"(target < 30 s); simulating the record took {statistics.median(sims):.1f} s "

@@ -77,11 +77,13 @@ def test_detects_locates_and_sizes(paper, defect):
     # [14.5, 16.0], 8 µm ring in [7.51, 8.46])
     lo, hi = res.severity_interval
     assert lo <= defect.depth <= hi, (lo, hi)
-    # its width is the estimate's spread under the record's noise: fresh noise of the test's own
-    # level on the true run spreads √(excess power) (the estimate ∝ √power) over a 95 % range of
-    # about the interval's relative width (measured ratio 0.70 sun, 1.10 planet, 0.96 ring; the
-    # interval's noise level, the median-PSD estimate, is ≈ 0.83 of the true σ)
-    # (analysed in the carrier-angle domain, as the diagnosis does: orders, carrier frequency 1)
+    # its noise part is the estimate's spread under the record's noise: fresh noise of the test's
+    # own level on the true run spreads √(excess power) (the estimate ∝ √power) over a 95 % range of
+    # about the noise interval's relative width (the interval draws its noise at the record's whole
+    # local floor, which near the planet's and the ring's low lines also holds the run's own
+    # deterministic low-frequency background, fixed under the test's fresh noise); the interval
+    # adds the model-form part around it. Analysed in the carrier-angle domain, as the diagnosis
+    # does (orders, carrier frequency 1).
     rng = np.random.default_rng(100)
     given = dict(carrier_hz=1.0, thresholds=res.thresholds, families=res.families)
     settings = DiagnosisSettings()
@@ -89,14 +91,17 @@ def test_detects_locates_and_sizes(paper, defect):
     def in_angle(rec):
         return to_angle_domain(rec, paper, settings, res.carrier_hz)[0]
 
-    excess = [analyse(in_angle(noisy(run, rng)), paper, **given)["excess"][res.location] for _ in range(20)]
+    excess = [analyse(in_angle(noisy(run, rng)), paper, **given)["excess"][res.location] for _ in range(30)]
     spread = np.ptp(np.quantile(np.sqrt(np.asarray(excess) / np.mean(excess)), [0.025, 0.975]))
-    assert 0.5 < ((hi - lo) / res.severity) / spread < 1.5, ((hi - lo) / res.severity, spread)
-    # 34 planet teeth, 3 planets: impacts at distinct mesh phases; without a carrier angle the
-    # diagnosis cannot resolve them and says so
+    n_lo, n_hi = res.severity_noise_interval
+    ratio = ((n_hi - n_lo) / res.severity) / spread
+    assert 0.7 < ratio < 2.2, ((n_hi - n_lo) / res.severity, spread)
+    assert lo <= n_lo <= res.severity <= n_hi <= hi
+    # 18 sun and 87 ring teeth, 3 planets: the meshes are in phase, so a planet's impacts strike at
+    # the same mesh phase whichever planet it is, and the diagnosis says it cannot tell
     assert res.planet is None
     if defect.gear == "planet":
-        assert "needs a carrier angle" in res.planet_reason
+        assert "cannot tell the planets apart" in res.planet_reason
     else:
         assert res.planet_reason == f"not applicable: the defect is located on the {defect.gear}"
     assert {"detected", "location", "planet", "severity", "severity_interval", "indicators"} <= set(
@@ -108,19 +113,32 @@ def test_planet_identifiability_statement(paper):
     from epicycle.diagnosis.planets import planet_reason
 
     rec = Recording("r", 1000.0, {"generator_current": np.zeros(8)})
-    assert "0.333, 0.667" in planet_reason(paper, rec)
+    sequential = paper.with_overrides(SEQUENTIAL)
+    assert "0, 0.333, 0.667" in planet_reason(sequential, rec)
+    assert "needs a carrier angle" in planet_reason(sequential, rec)
     same = paper.with_overrides(
         {"gear_set.planet_teeth": 33, "gear_set.ring_teeth": 84, "gear_set.strict": False}
     )
     assert "cannot tell the planets apart" in planet_reason(same, rec)
+    assert "cannot tell the planets apart" in planet_reason(paper, rec)  # 18/34/87: in phase too
 
 
-@pytest.mark.parametrize(("planet", "tooth"), [(2, 11), (3, 20)])
+# the paper rig with 19/17/56 teeth: its planets mesh a third of a mesh period apart
+SEQUENTIAL = {
+    "gear_set.sun_teeth": 19,
+    "gear_set.planet_teeth": 17,
+    "gear_set.ring_teeth": 56,
+    "gear_set.strict": False,
+}
+
+
+@pytest.mark.parametrize(("planet", "tooth"), [(2, 11), (3, 15)])
 def test_planet_identified_with_a_carrier_angle(paper, planet, tooth):
+    sequential = paper.with_overrides(SEQUENTIAL)
     spall = Spall(gear="planet", planet=planet, tooth=tooth, depth=25e-6)
-    run = simulate(paper.with_defects(spall), 40.0, 4000.0)
+    run = simulate(sequential.with_defects(spall), 40.0, 4000.0)
     rec = noisy(run, np.random.default_rng(planet))
-    res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), paper)
+    res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), sequential)
     assert res.location == "planet" and res.planet == planet
     assert res.planet_reason.startswith("identified from the mesh phase")
 
@@ -213,6 +231,17 @@ def test_cli_bad_data_exit_2_and_nothing_written(tmp_path, capsys, content):
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error:")]
     assert code == 2 and len(err) == 1 and str(path) in err[0]
     assert not report.exists()
+
+
+def test_cli_reports_severity_and_te_area_of_a_defect(tmp_path, capsys, paper):
+    run = simulate(paper.with_defects(Spall(gear="ring", tooth=12, depth=12e-6)), 30.0, 4000.0)
+    path = tmp_path / "rec.parquet"
+    run.save(path)
+    assert main(["diagnose", str(path), "--preset", "paper"]) == 0
+    out = capsys.readouterr().out
+    assert "DEFECT on the ring" in out
+    assert "severity (equivalent depth of a 10° raised-cosine spall" in out
+    assert "TE area per engagement (shape-independent):" in out and "µm·mm" in out
 
 
 def test_short_record_and_cli_errors(tmp_path, capsys, paper):

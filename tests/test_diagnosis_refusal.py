@@ -245,6 +245,36 @@ def test_a_record_swinging_20_percent_without_an_angle_fits(paper):
     assert fits(Recording("t", run.fs, channels), paper) == []
 
 
+def test_a_swinging_nrel_record_with_a_tacho_fits_nrel(nrel):
+    """With the carrier speed swinging ±8 %, the time-domain check smeared nrel-5mw's third mesh
+    harmonic below the 15 dB asked of it (and a search widened by the swing could reach the
+    stronger first one: the held-out benchmark refused a record at ±13 % so); in the angle
+    domain the line stands 56 dB high again, with the noise at 20 dB of the ripple above 1 Hz (as
+    benchmarks/bench_diagnosis.py adds it). Noise at 20 dB of the whole AC part, which the slow
+    current swing dominates (24 A against a 0.08 A ripple), buries the ripple 30 dB deep: the
+    mesh line stands 7 dB high and the record is refused, rightly."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from epicycle import ModelInputs
+
+    t = np.linspace(0.0, 31.0, 621)
+    torque = nrel.motor.torque * (1 + 0.3 * np.sin(2 * np.pi * 0.05 * t))
+    run = simulate(
+        nrel.with_overrides({"motor.torque": 0.0}), 30.0, 400.0, inputs=ModelInputs(torque_series=(t, torque))
+    )
+    w = run["carrier_speed"][run.window(2.0)]
+    assert 0.5 * (w.max() - w.min()) / w.mean() > 0.07
+    x = run["generator_current"]
+    ripple = np.std(sosfiltfilt(butter(4, 1.0, "highpass", fs=run.fs, output="sos"), x))
+    rng = np.random.default_rng(3)
+    rec = Recording("t", run.fs, {"generator_current": x + rng.normal(scale=ripple / 10, size=x.size)})
+    res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), nrel)
+    assert res.status == "diagnosed", res.not_applicable_reason
+    assert not res.detected
+    buried = noisy(run, np.random.default_rng(3), ("generator_current",), angle=True)
+    assert "mesh line (3 × f_mesh) expected at" in refusal(buried, nrel)
+
+
 # ---------------------------------------------------------------------------- the result
 def test_a_not_applicable_result_round_trips_reports_and_plots(tmp_path, paper):
     run = simulate(paper, 20.0, 100.0)

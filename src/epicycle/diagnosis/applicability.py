@@ -22,8 +22,7 @@ The checks, each with its tolerance (module constants):
    rate off by 2 makes one). With a carrier angle the angle places the line; the spectrum is then
    taken in the angle domain (the record resampled to uniform carrier angle), where a varying
    speed does not smear it, and 10 dB suffice when the peak is also the strongest line between
-   0.25 and 2.5 × the expected one (noise puts its largest bin there about once in a hundred
-   records).
+   0.25 and 2.5 × the expected one (white noise did in 1 of 300 records).
 4. **Current levels.** A channel that varies must be a current the configured model carries (a
    prescribed-torque motor has none), and its mean magnitude lies within ×1/3…×3 of the
    operating point's current at the record's speed
@@ -160,7 +159,10 @@ def _spectra(recording, config, settings: DiagnosisSettings, f_line: float) -> t
         r_max = float(np.max(np.diff(angle))) * rate / (2 * math.pi)  # rev/s, the fastest step
         top = min(2.5 * order, 0.4 * rate / (1.1 * r_max))
         if top >= 1.2 * order:
-            spr = math.ceil(frame.samples_per_rev * top / frame.max_order)
+            from scipy.fft import next_fast_len
+
+            need = frame.samples_per_rev * top / frame.max_order  # the frame's margin, wider band
+            spr = frame.mesh_order * next_fast_len(math.ceil(need / frame.mesh_order), real=True)
             frame = dataclasses.replace(frame, max_order=top, samples_per_rev=spr)
             decimated = Recording(recording.source, rate, {k: y for k, (y, _) in low.items()}, angle)
             orders = frame.record(decimated)
@@ -230,9 +232,11 @@ def mesh_line_misfit(recording, config, carrier_hz: float, settings: DiagnosisSe
         where = f"at {f_line:.4g} Hz" if from_angle else where
         return f"{name} expected {where} not found (strongest line {f_top:.4g} Hz)"
     resolution = 2 * unit * (spectra[0][0][1] - spectra[0][0][0])
+    f_m = f_line / harm  # a mesh harmonic is where the kinematics put a line, however strong
+    mesh = any(abs(f_top - h * f_m) <= max(LINE_TOLERANCE * h * f_m, resolution) for h in range(1, 7))
     for k in (2, 3, 4):
         below = abs(f_top - f_line / k) <= max(LINE_TOLERANCE * f_line, resolution)
-        if below and harm % k and p_top > 10 * peak:
+        if below and harm % k and p_top > 10 * peak and not mesh:
             return (
                 f"the {name} found at {f_line:.4g} Hz is harmonic {k} of a line 10 dB stronger at "
                 f"{f_top:.4g} Hz, which the kinematics do not put there (is the sample rate right?)"

@@ -74,7 +74,8 @@ from epicycle.gears.stiffness import TWO_PI
 #: Raised whenever a part inlined here changes (meshes, machines, ledger, gears/*): numba's cache
 #: key is this file's content, and an unchanged file would keep serving the old compiled parts.
 #: 2: the speed controller follows a set-point series.
-PARTS_REVISION = 2
+#: 3: the planets' teeth oriented as assembled (meshes.planet_meshes).
+PARTS_REVISION = 3
 
 
 @njit(cache=True)
