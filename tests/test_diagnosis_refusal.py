@@ -19,7 +19,7 @@ from conftest import noisy
 from epicycle import load_preset, simulate
 from epicycle.cli.app import main
 from epicycle.diagnosis import DiagnosisResult, DiagnosisSettings, diagnose
-from epicycle.diagnosis.applicability import misfits, speed_spread
+from epicycle.diagnosis.applicability import misfits
 from epicycle.diagnosis.severity import config_at_speed
 from epicycle.io import Recording, read_recording
 
@@ -203,15 +203,58 @@ def test_nrel_records_fit_nrel(nrel, nrel_run):
         assert fits(Recording("t", rec.fs, rec.channels, nrel_run["carrier_angle"]), nrel) == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known defect: the mesh-line check runs in the time domain, where a ±7 % swing smears "
-    "nrel-5mw's third mesh harmonic below the 15 dB asked of it; it belongs in the angle domain",
-)
+def test_a_record_at_varying_speed_with_a_carrier_angle_fits(nrel, tmp_path):
+    """The issue's rotor torque, ±15 % at 0.03 and 0.11 Hz: the carrier runs at 1.21–1.38 rad/s
+    and the mesh line (3 × f_mesh, 34 Hz) smears over ±2.4 Hz of a 60 s record. With the noise at
+    20 dB of the whole AC part (the slow current swing included) it stands 10 dB over the floor;
+    resampled to uniform carrier angle, 12 dB, and it is the strongest line there."""
+    import pandas as pd
+
+    t = np.arange(0.0, 61.0, 0.05)
+    wave = 1 + 0.15 * (np.sin(2 * np.pi * 0.03 * t) + np.sin(2 * np.pi * 0.11 * t))
+    pd.DataFrame({"time": t, "torque": nrel.motor.torque * wave}).to_csv(tmp_path / "tq.csv", index=False)
+    varying = nrel.with_overrides({"motor.torque": 0.0, "motor.torque_file": str(tmp_path / "tq.csv")})
+    run = simulate(varying, 60.0, 400.0)
+    w = run["carrier_speed"]
+    assert 0.12 < (w.max() - w.min()) / w.mean() < 0.15
+    rec = noisy(run, np.random.default_rng(15), ("generator_current",))
+    assert fits(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), nrel) == []
+    assert "not found" in fits(rec, nrel)[0]  # without an angle the smeared line is refused
+
+
+def test_a_record_swinging_20_percent_without_an_angle_fits(paper):
+    """The set point swinging ±20 % (0.045 and 0.07 Hz, as benchmarks/bench_diagnosis.py draws it)
+    smears the mesh line over the whole ±20 % search band: its highest peak stands 13 dB over the
+    floor, but the band holds more than 6 dB more power than either band of its width beside it
+    (noise at 20 dB of the ripple above 1 Hz)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from epicycle.io import ModelInputs
+
+    t = np.linspace(0.0, 61.0, 1221)
+    shape = np.sin(2 * np.pi * 0.045 * t + 1.0) + 0.5 * np.sin(2 * np.pi * 0.07 * t + 2.0)
+    swing = paper.controller.set_point * (1 + 0.2 * shape / np.abs(shape).max())
+    cfg = paper.with_overrides({"controller.set_point": 0.0})
+    run = simulate(cfg, 60.0, 2000.0, inputs=ModelInputs(set_point_series=(t, swing)))
+    rng = np.random.default_rng(16)
+    highpass = butter(4, 1.0, "highpass", fs=run.fs, output="sos")
+    channels = {
+        k: run[k] + rng.normal(scale=np.std(sosfiltfilt(highpass, run[k])) / 10, size=run[k].size)
+        for k in ("motor_current", "generator_current")
+    }
+    assert fits(Recording("t", run.fs, channels), paper) == []
+
+
 def test_a_swinging_nrel_record_with_a_tacho_fits_nrel(nrel):
-    """With the carrier speed swinging, the search around the third mesh harmonic is widened by
-    the swing and can reach the stronger first one: a mesh harmonic, not a sign of a wrong sample
-    rate (the held-out benchmark refused a record at ±13 % so)."""
+    """With the carrier speed swinging ±8 %, the time-domain check smeared nrel-5mw's third mesh
+    harmonic below the 15 dB asked of it (and a search widened by the swing could reach the
+    stronger first one: the held-out benchmark refused a record at ±13 % so); in the angle
+    domain the line stands 56 dB high again, with the noise at 20 dB of the ripple above 1 Hz (as
+    benchmarks/bench_diagnosis.py adds it). Noise at 20 dB of the whole AC part, which the slow
+    current swing dominates (24 A against a 0.08 A ripple), buries the ripple 30 dB deep: the
+    mesh line stands 7 dB high and the record is refused, rightly."""
+    from scipy.signal import butter, sosfiltfilt
+
     from epicycle import ModelInputs
 
     t = np.linspace(0.0, 31.0, 621)
@@ -219,18 +262,17 @@ def test_a_swinging_nrel_record_with_a_tacho_fits_nrel(nrel):
     run = simulate(
         nrel.with_overrides({"motor.torque": 0.0}), 30.0, 400.0, inputs=ModelInputs(torque_series=(t, torque))
     )
-    rec = noisy(run, np.random.default_rng(3), ("generator_current",), angle=True)
-    assert speed_spread(rec.carrier_angle, rec.fs) > 0.07
-    res = diagnose(rec, nrel)
+    w = run["carrier_speed"][run.window(2.0)]
+    assert 0.5 * (w.max() - w.min()) / w.mean() > 0.07
+    x = run["generator_current"]
+    ripple = np.std(sosfiltfilt(butter(4, 1.0, "highpass", fs=run.fs, output="sos"), x))
+    rng = np.random.default_rng(3)
+    rec = Recording("t", run.fs, {"generator_current": x + rng.normal(scale=ripple / 10, size=x.size)})
+    res = diagnose(Recording("t", rec.fs, rec.channels, run["carrier_angle"]), nrel)
     assert res.status == "diagnosed", res.not_applicable_reason
     assert not res.detected
-
-
-def test_speed_spread_widens_the_line_search():
-    t = np.arange(200000) / 1000.0
-    angle = 2 * np.pi * (0.5 * t - 0.5 * 0.08 / (2 * np.pi * 0.05) * np.cos(2 * np.pi * 0.05 * t))
-    assert speed_spread(angle, 1000.0) == pytest.approx(0.08, rel=0.02)  # ±8 %
-    assert speed_spread(2 * np.pi * 0.5 * t, 1000.0) < 1e-12
+    buried = noisy(run, np.random.default_rng(3), ("generator_current",), angle=True)
+    assert "mesh line (3 × f_mesh) expected at" in refusal(buried, nrel)
 
 
 # ---------------------------------------------------------------------------- the result

@@ -11,12 +11,18 @@ The checks, each with its tolerance (module constants):
 2. **Speed.** The carrier turns forwards and within ±25 % of the configuration's nominal speed
    (when it has one).
 3. **Mesh line.** The mesh harmonic ``l·f_m`` that reaches the shafts (``l·Z_s ≡ 0 mod N``) stands
-   in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins,
-   widened by the speed's own variation over the record when a carrier angle shows one) at least
-   15 dB over the median spectrum around it. A noise spectrum's largest bin among the few hundred
-   of the ±20 % search band reaches about 10 dB; the mesh line of the records the tests use stands
-   46–62 dB high. When the speed comes from a carrier angle, this places the line; when it was
-   read from the line itself, it says whether there was a line at all.
+   in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins)
+   at least 15 dB over the median spectrum around it. A noise spectrum's largest bin among the
+   few hundred of the ±20 % search band reaches about 10 dB; the mesh line of the healthy records
+   the tests use stands 46–62 dB high at constant speed. Without a carrier angle the speed was
+   read from that peak, so the check says whether there was a line at all; a speed varying within
+   the record smears the line, so it also passes when the band of the plausible speeds (±25 %)
+   holds 6 dB more power than each band of its width beside it (figures in docs/diagnosis.md).
+   The line must not be harmonic 2–4 of a line 10 dB stronger that is no mesh harmonic (a sample
+   rate off by 2 makes one). With a carrier angle the angle places the line; the spectrum is then
+   taken in the angle domain (the record resampled to uniform carrier angle), where a varying
+   speed does not smear it, and 10 dB suffice when the peak is also the strongest line between
+   0.25 and 2.5 × the expected one (white noise did in 1 of 300 records).
 4. **Current levels.** A channel that varies must be a current the configured model carries (a
    prescribed-torque motor has none), and its mean magnitude lies within ×1/3…×3 of the
    operating point's current at the record's speed
@@ -34,6 +40,7 @@ import math
 
 import numpy as np
 
+from epicycle.diagnosis.lines import decimate
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.errors import DataError
 from epicycle.signal import psd
@@ -55,6 +62,8 @@ SPEED_RANGE = 0.25  # the carrier within ±25 % of the nominal speed
 LINE_TOLERANCE = 0.01  # the mesh line within ±1 % of where the kinematics put it
 LINE_BINS = 3  # ... and at least ±3 bins
 LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum around it
+STRONGEST_LINE_DB = 10.0  # ... or, placed by a carrier angle, ≥ 10 dB and the strongest of 0.25–2.5 ×
+SMEARED_LINE_DB = 6.0  # ... or, without an angle, the ±25 % band's power ≥ 6 dB over each side's
 SEARCH_BAND = 0.20  # the speed estimate's search band about the nominal mesh line
 LEVEL_FACTOR = 3.0  # mean current within ×1/3 … ×3 of the operating point's
 
@@ -127,29 +136,46 @@ def speed_misfit(config, carrier_hz: float, source: str) -> str | None:
     return None
 
 
-def speed_spread(angle: np.ndarray, fs: float) -> float:
-    """The carrier speed's largest relative departure from its mean over the record, from the
-    angle's slope over 1 s windows (0 at constant speed; 0 for records shorter than 3 s).
+def _spectra(recording, config, settings: DiagnosisSettings, f_line: float) -> tuple[list, float, bool]:
+    """The (frequency, PSD) of each varying current for the mesh-line check, the Hz of one unit of
+    their frequency axis, and whether that axis is in carrier orders. Without a carrier angle, in
+    Hz, the record low-passed and down-sampled to about 10 × ``f_line``
+    (:func:`~epicycle.diagnosis.lines.decimate`); with one, in orders, that record resampled to
+    uniform carrier angle as the diagnosis does it (:func:`~epicycle.diagnosis.angle.angle_frame`,
+    its band widened to 2.5 × the line where the rate allows), so that a varying speed does not
+    smear the line."""
+    import dataclasses
 
-    Examples
-    --------
-    >>> t = np.arange(10000) / 100.0
-    >>> round(speed_spread(2 * np.pi * (0.5 * t + 0.05 * np.sin(0.1 * t)), 100.0), 3)
-    0.01
-    """
-    step = max(round(fs), 1)
-    a = np.asarray(angle, dtype=float)[::step]
-    if a.size < 4:
-        return 0.0
-    w = np.diff(a)
-    mean = (a[-1] - a[0]) / (a.size - 1)
-    return float(np.max(np.abs(w - mean)) / mean) if mean > 0 else 0.0
+    from epicycle.diagnosis.angle import angle_frame
+    from epicycle.io import Recording
+
+    low = {k: decimate(x, recording.fs, 2.5 * f_line) for k, x in recording.channels.items() if np.ptp(x) > 0}
+    if recording.carrier_angle is not None and low:
+        rate = next(iter(low.values()))[1]
+        n = next(iter(low.values()))[0].size
+        angle = recording.carrier_angle[:: max(round(recording.fs / rate), 1)][:n]  # decimate keeps x[::q]
+        frame = angle_frame(config, settings, angle, rate)
+        order = f_line / frame.carrier_hz if frame.carrier_hz > 0 else math.inf
+        r_max = float(np.max(np.diff(angle))) * rate / (2 * math.pi)  # rev/s, the fastest step
+        top = min(2.5 * order, 0.4 * rate / (1.1 * r_max))
+        if top >= 1.2 * order:
+            from scipy.fft import next_fast_len
+
+            need = frame.samples_per_rev * top / frame.max_order  # the frame's margin, wider band
+            spr = frame.mesh_order * next_fast_len(math.ceil(need / frame.mesh_order), real=True)
+            frame = dataclasses.replace(frame, max_order=top, samples_per_rev=spr)
+            decimated = Recording(recording.source, rate, {k: y for k, (y, _) in low.items()}, angle)
+            orders = frame.record(decimated)
+            return [psd(x, orders.fs) for x in orders.channels.values()], frame.carrier_hz, True
+    return [psd(y, rate) for y, rate in low.values()], 1.0, False
 
 
-def _line_peaks(x: np.ndarray, fs: float, f_line: float, half: float) -> tuple[float, float, float, float]:
+def _line_peaks(
+    f: np.ndarray, p: np.ndarray, f_line: float, half: float
+) -> tuple[float, float, float, float, bool]:
     """(the peak PSD within ±``half`` of ``f_line``, the median PSD around that band, the strongest
-    bin's frequency and PSD between 0.25 and 2.5 × ``f_line``)."""
-    f, p = psd(x, fs)
+    bin's frequency and PSD between 0.25 and 2.5 × ``f_line``, whether that bin lies within the
+    band)."""
     df = f[1] - f[0]
     half = max(half, LINE_BINS * df)
     dist = np.abs(f - f_line)
@@ -158,43 +184,62 @@ def _line_peaks(x: np.ndarray, fs: float, f_line: float, half: float) -> tuple[f
     wide = (f >= 0.25 * f_line) & (f <= 2.5 * f_line)
     k = np.flatnonzero(wide)[np.argmax(p[wide])] if wide.any() else 0
     if not band.any() or not around.any():
-        return 0.0, 1.0, float(f[k]), float(p[k])
-    return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k])
+        return 0.0, 1.0, float(f[k]), float(p[k]), False
+    return float(np.max(p[band])), float(np.median(p[around])), float(f[k]), float(p[k]), bool(band[k])
 
 
-def mesh_line_misfit(recording, config, carrier_hz: float, unit: str = "Hz") -> str | None:
+def _band_excess_db(f: np.ndarray, p: np.ndarray, f_nominal: float) -> float:
+    """Power within ±25 % (the plausible speeds) of ``f_nominal`` over the larger of the powers in
+    the bands of the same width just below and just above, dB: a line smeared over the band
+    stands out of both, noise does not, nor a line, or its leakage, that lies beside the band."""
+    off = f / f_nominal - 1
+    width = 2 * SPEED_RANGE
+    band = np.abs(off) <= SPEED_RANGE
+    below = (off < -SPEED_RANGE) & (off >= -SPEED_RANGE - width)
+    above = (off > SPEED_RANGE) & (off <= SPEED_RANGE + width)
+    if not (band.any() and below.any() and above.any()):
+        return -math.inf
+    beside = max(float(np.sum(p[below])), float(np.sum(p[above])), 1e-300)
+    return 10 * math.log10(max(float(np.sum(p[band])), 1e-300) / beside)
+
+
+def mesh_line_misfit(recording, config, carrier_hz: float, settings: DiagnosisSettings) -> str | None:
     """Why no current shows the mesh line where the kinematics put it at ``carrier_hz`` (see the
-    module docstring), or None. With a carrier angle ``carrier_hz`` places the line; without, it
-    was read from the strongest peak near the nominal line, which must then be a line, and not a
-    harmonic of a line 10 dB stronger that is no mesh harmonic (as a sample rate off by 2 makes)."""
+    module docstring), or None. With a carrier angle the angle places the line (in the angle
+    domain); without, ``carrier_hz`` was read from the strongest peak near the nominal line, which
+    must then be a line, and not a harmonic of a line 10 dB stronger that is no mesh harmonic."""
     harm = _mesh_harmonic(config)
-    f_line = harm * config.gear_set.ring_teeth * carrier_hz
+    order = harm * config.gear_set.ring_teeth
+    f_line = order * carrier_hz
     from_angle = recording.carrier_angle is not None
-    spread = speed_spread(recording.carrier_angle, recording.fs) if from_angle else 0.0
-    half = (LINE_TOLERANCE + spread) * f_line
-    peaks = [
-        _line_peaks(x, recording.fs, f_line, half) for x in recording.channels.values() if np.ptp(x) > 0
-    ]
-    if not peaks:
+    spectra, unit, in_orders = _spectra(recording, config, settings, f_line)
+    if not spectra:
         return None  # every channel constant: analyse() says so
-    peak, floor, f_top, p_top = max(peaks, key=lambda v: v[0] / max(v[1], 1e-300))
+    at = order if in_orders else f_line  # where the line is, in the spectra's unit
+    peaks = [_line_peaks(f, p, at, LINE_TOLERANCE * at) for f, p in spectra]
+    peak, floor, f_top, p_top, strongest = max(peaks, key=lambda v: v[0] / max(v[1], 1e-300))
+    f_top *= unit
     name = "mesh line" if harm == 1 else f"mesh line ({harm} × f_mesh)"
-    if 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300)) < LINE_PROMINENCE_DB:
-        if from_angle:
-            where = f"at {f_line:.4g} {unit}"
-        else:
-            nominal = harm * config.gear_set.ring_teeth * (_nominal_carrier_hz(config) or carrier_hz)
-            where = f"within ±{100 * SEARCH_BAND:.0f} % of {nominal:.4g} Hz"
-        return f"{name} expected {where} not found (strongest line {f_top:.4g} {unit})"
-    bins = 2 * recording.fs / next(iter(recording.channels.values())).size
+    prominence = 10 * math.log10(max(peak, 1e-300) / max(floor, 1e-300))
+    nominal = order * (_nominal_carrier_hz(config) or carrier_hz)
+    if in_orders:
+        found = prominence >= LINE_PROMINENCE_DB or (strongest and prominence >= STRONGEST_LINE_DB)
+    else:  # a line, or the power of one smeared over the search band by a varying speed
+        excess = max(_band_excess_db(f, p, nominal) for f, p in spectra)
+        found = prominence >= LINE_PROMINENCE_DB or excess >= SMEARED_LINE_DB
+    if not found:
+        where = f"within ±{100 * SEARCH_BAND:.0f} % of {nominal:.4g} Hz"
+        where = f"at {f_line:.4g} Hz" if from_angle else where
+        return f"{name} expected {where} not found (strongest line {f_top:.4g} Hz)"
+    resolution = 2 * unit * (spectra[0][0][1] - spectra[0][0][0])
     f_m = f_line / harm  # a mesh harmonic is where the kinematics put a line, however strong
-    mesh = any(abs(f_top - h * f_m) <= max(half * h / harm, bins) for h in range(1, 7))
+    mesh = any(abs(f_top - h * f_m) <= max(LINE_TOLERANCE * h * f_m, resolution) for h in range(1, 7))
     for k in (2, 3, 4):
-        below = abs(f_top - f_line / k) <= max(half, bins)
+        below = abs(f_top - f_line / k) <= max(LINE_TOLERANCE * f_line, resolution)
         if below and harm % k and p_top > 10 * peak and not mesh:
             return (
-                f"the {name} found at {f_line:.4g} {unit} is harmonic {k} of a line 10 dB stronger at "
-                f"{f_top:.4g} {unit}, which the kinematics do not put there (is the sample rate right?)"
+                f"the {name} found at {f_line:.4g} Hz is harmonic {k} of a line 10 dB stronger at "
+                f"{f_top:.4g} Hz, which the kinematics do not put there (is the sample rate right?)"
             )
     return None
 
@@ -270,5 +315,5 @@ def misfits(
     ):
         if reason:
             return [reason]
-    line = mesh_line_misfit(recording, config, carrier_hz)
+    line = mesh_line_misfit(recording, config, carrier_hz, settings)
     return ([line] if line else []) + current_level_misfits(recording, config, carrier_hz)
