@@ -193,18 +193,29 @@ def rhs_address() -> int:
 
 
 @njit(cache=True, nogil=True)
-def evaluate_samples(t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Kernel outputs for every sample (rows of ``y``), one row per output and one column per
-    sample, so that each channel is contiguous: the ``PER_PLANET`` blocks, then the kernel scalars
-    (:func:`epicycle.dynamics.layout.output_index` gives the row)."""
-    n = int(p[P_N])
-    out = np.empty((N_PER_PLANET * n + N_SCALARS, t.shape[0]))
+def evaluate_samples_into(t: np.ndarray, y: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """Write the kernel outputs of every sample (rows of ``y``) into the columns of ``out``, one
+    row per output (:func:`epicycle.dynamics.layout.output_index` gives the row). Releases the
+    GIL, so that a thread can evaluate one segment while the solver integrates the next."""
     row = np.empty(out.shape[0])
     dy = np.empty(y.shape[1])
     for i in range(t.shape[0]):
         evaluate(t[i], y[i], p, dy, row)
         out[:, i] = row
+
+
+def evaluate_samples(t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Kernel outputs for every sample (rows of ``y``), one row per output and one column per
+    sample, so that each channel is contiguous: the ``PER_PLANET`` blocks, then the kernel scalars
+    (:func:`epicycle.dynamics.layout.output_index` gives the row)."""
+    out = np.empty((n_outputs(p), t.shape[0]))
+    evaluate_samples_into(t, np.ascontiguousarray(y), p, out)
     return out
+
+
+def n_outputs(p: np.ndarray) -> int:
+    """Number of kernel outputs (rows of :func:`evaluate_samples`) for the parameter vector ``p``."""
+    return N_PER_PLANET * int(p[P_N]) + N_SCALARS
 
 
 def rhs(t: float, y: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -14,13 +14,14 @@ import logging
 import math
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from epicycle.config import Config
 from epicycle.dynamics.coordinates import coordinates
-from epicycle.dynamics.kernel import evaluate_samples, rhs_address
+from epicycle.dynamics.kernel import evaluate_samples_into, n_outputs, rhs_address
 from epicycle.dynamics.layout import KERNEL_SCALARS, LEDGER, PER_PLANET, output_index
 from epicycle.dynamics.ledger import EnergyLedger
 from epicycle.dynamics.machines import operating_point
@@ -179,9 +180,14 @@ class _Solver:
         return size, steps, ok, message
 
 
-def _integrate(model: Model, y: np.ndarray, t_all: np.ndarray, atols, max_step, solver, progress, wall0):
+def _integrate(
+    model: Model, y: np.ndarray, t_all: np.ndarray, atols, max_step, solver, progress, wall0, outputs
+):
     """Integrate segment by segment (``solver.chunk`` s of model time each), checking the state
-    between segments; returns the states at ``t_all``, the steps and the segments."""
+    between segments; returns the states at ``t_all``, the steps and the segments.
+
+    The kernel outputs of samples ``0 … n − 2`` are written into ``outputs`` by a second thread,
+    one finished segment at a time, while the solver integrates the next (both release the GIL)."""
     n_samples = t_all.size
     fs = 1.0 / (t_all[1] - t_all[0])
     address = rhs_address()
@@ -193,40 +199,47 @@ def _integrate(model: Model, y: np.ndarray, t_all: np.ndarray, atols, max_step, 
     chunks = 0
     i0 = 0
     params = model.params
-    while i0 < n_samples - 1:
-        i1 = min(i0 + per_chunk, n_samples - 1)
-        t_eval = np.ascontiguousarray(t_all[i0 : i1 + 1])
-        segment = y_out[i0 : i1 + 1]  # its first row is the segment's initial state, rewritten as is
-        rows, st, ok, message = backend.solve(
-            address,
-            t_eval[0],
-            t_eval[-1],
-            np.ascontiguousarray(y),
-            _METHODS[solver.method],
-            params,
-            t_eval,
-            solver.rtol,
-            atols,
-            max_step,
-            solver.max_steps_per_chunk,
-            segment,
-        )
-        steps += st
-        chunks += 1
-        if not ok or rows != t_eval.size:
-            raise SolverError(
-                f"integration failed between t = {t_eval[0]:.6g} s and {t_eval[-1]:.6g} s after "
-                f"{steps} steps: {message or 'incomplete output'} "
-                "(the model may be unstable; check stiffness, damping and tolerances)"
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = []
+        while i0 < n_samples - 1:
+            i1 = min(i0 + per_chunk, n_samples - 1)
+            t_eval = np.ascontiguousarray(t_all[i0 : i1 + 1])
+            segment = y_out[i0 : i1 + 1]  # its first row is the segment's initial state, rewritten as is
+            rows, st, ok, message = backend.solve(
+                address,
+                t_eval[0],
+                t_eval[-1],
+                np.ascontiguousarray(y),
+                _METHODS[solver.method],
+                params,
+                t_eval,
+                solver.rtol,
+                atols,
+                max_step,
+                solver.max_steps_per_chunk,
+                segment,
             )
-        finite = np.isfinite(segment).all(axis=1)
-        if not finite.all():
-            bad = int(np.argmax(~finite))
-            raise SolverError(f"the solution diverged (non-finite state) at t = {t_eval[bad]:.6g} s")
-        y = segment[-1].copy()
-        i0 = i1
-        if progress is not None:
-            progress(i1 / (n_samples - 1), time.perf_counter() - wall0)
+            steps += st
+            chunks += 1
+            if not ok or rows != t_eval.size:
+                raise SolverError(
+                    f"integration failed between t = {t_eval[0]:.6g} s and {t_eval[-1]:.6g} s after "
+                    f"{steps} steps: {message or 'incomplete output'} "
+                    "(the model may be unstable; check stiffness, damping and tolerances)"
+                )
+            finite = np.isfinite(segment).all(axis=1)
+            if not finite.all():
+                bad = int(np.argmax(~finite))
+                raise SolverError(f"the solution diverged (non-finite state) at t = {t_eval[bad]:.6g} s")
+            pending.append(
+                pool.submit(evaluate_samples_into, t_eval[:-1], segment[:-1], params, outputs[:, i0:i1])
+            )
+            y = segment[-1].copy()
+            i0 = i1
+            if progress is not None:
+                progress(i1 / (n_samples - 1), time.perf_counter() - wall0)
+        for job in pending:
+            job.result()
     return y_out, steps, chunks
 
 
@@ -320,7 +333,8 @@ def simulate(
 
     # one step past the last sample: the state at t = duration, where a continuation starts
     t_all = np.arange(n_samples + 1) / fs
-    y_all, steps, chunks = _integrate(model, y, t_all, atols, max_step, solver, progress, wall0)
+    outputs = np.empty((n_outputs(model.params), n_samples))
+    y_all, steps, chunks = _integrate(model, y, t_all, atols, max_step, solver, progress, wall0, outputs)
     wall = time.perf_counter() - wall0
 
     stats = {
@@ -338,14 +352,13 @@ def simulate(
     logger.debug(
         "simulated %.6g s of %r: %d steps in %d segments, %.3g s", duration, config.name, steps, chunks, wall
     )
-    return _assemble(config, model, t_all[:-1], y_all[:-1], stats, y_all[-1])
+    return _assemble(config, model, t_all[:-1], y_all[:-1], outputs, stats, y_all[-1])
 
 
 def _assemble(
-    config: Config, model: Model, t: np.ndarray, y: np.ndarray, stats: dict, final: np.ndarray
+    config: Config, model: Model, t: np.ndarray, y: np.ndarray, k: np.ndarray, stats: dict, final: np.ndarray
 ) -> SimulationResult:
     n, s = model.n_planets, model.state
-    k = evaluate_samples(t, np.ascontiguousarray(y), model.params)
     if not np.all(np.isfinite(k)):
         raise SolverError("the solution diverged: non-finite mesh forces")
     y = np.ascontiguousarray(y.T).T  # the same states, stored state by state: channels contiguous
