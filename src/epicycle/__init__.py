@@ -5,14 +5,16 @@ The public API (everything a user needs, importable from here):
 * configuration: :func:`load_preset`, :func:`load_config`, :class:`Config` and the defects
   :class:`Spall`, :class:`Crack`, :class:`ChippedTooth`, :class:`SinusoidalError`, :class:`Profile`;
 * simulation: :func:`simulate` → :class:`SimulationResult` (:class:`ModelInputs`: a torque or
-  set-point series given in memory); :func:`modes` → modal analysis;
+  set-point series given in memory); :func:`simulate_to_file`: a long run streamed to Parquet or
+  CSV in bounded memory; :func:`modes` → modal analysis;
   :func:`kinematics` → ratios, speeds and characteristic frequencies;
 * records and diagnosis: :func:`read_recording`, :func:`diagnose` (:class:`DiagnosisSettings`),
   :func:`detectability`;
 * many cases on Dask: :func:`sweep`, :func:`fleet_diagnose`;
 * the founding paper: :func:`reproduce_paper`;
 * errors: :class:`EpicycleError` and its kinds :class:`ConfigError`, :class:`DataError`,
-  :class:`SolverError`; :class:`GeometryWarning`.
+  :class:`SolverError`, :class:`ResourceError` (above a ceiling of :mod:`epicycle.config.limits`);
+  :class:`GeometryWarning`.
 
 Heavy parts (numba, the solver, dask) load only when first used, so ``import epicycle`` is quick.
 
@@ -39,12 +41,20 @@ from epicycle.config import (
     load_config,
     load_preset,
 )
-from epicycle.errors import ConfigError, DataError, EpicycleError, GeometryWarning, SolverError
+from epicycle.errors import (
+    ConfigError,
+    DataError,
+    EpicycleError,
+    GeometryWarning,
+    ResourceError,
+    SolverError,
+)
 from epicycle.version import __version__
 
 # name → module that defines it, imported on first use
 _LAZY = {
     "simulate": "epicycle.dynamics.simulation",
+    "simulate_to_file": "epicycle.dynamics.stream",
     "SimulationResult": "epicycle.dynamics.result",
     "ModelInputs": "epicycle.io",
     "modes": "epicycle.dynamics.modal",
@@ -68,6 +78,7 @@ __all__ = [
     "EpicycleError",
     "GeometryWarning",
     "Profile",
+    "ResourceError",
     "SinusoidalError",
     "SolverError",
     "Spall",

@@ -33,3 +33,9 @@ class SolverError(EpicycleError, RuntimeError):
 
 class GeometryWarning(UserWarning):
     """A gear-geometry rule is violated but the configuration asked for warnings, not errors."""
+
+
+class ResourceError(EpicycleError, ValueError):
+    """A request for more memory, disk, cases or work than the documented ceilings allow
+    (:mod:`epicycle.config.limits`), refused before anything runs; the message states the
+    estimate, the ceiling and a way out."""

@@ -85,6 +85,11 @@ FLAGS = {
     "kind": "--kind",
     "speed_variations": "--speed-variation",
     "domain": "--domain",
+    "realizations": "--realizations",
+    "n_sizes": "--sizes",
+    "snrs": "--snr",
+    "planet1_angle_deg": "--planet1-angle",
+    "false_alarm_rate": "--far",
 }
 
 

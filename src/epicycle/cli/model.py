@@ -112,9 +112,13 @@ def simulate(
     start: Annotated[float | None, typer.Option(help="summary window start, s")] = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Simulate and summarise; optionally save all channels."""
+    """Simulate and summarise; optionally save all channels (.parquet and .csv are streamed to
+    disk in bounded memory, whatever the duration)."""
+    from epicycle.dynamics.simulation import check_run
     from epicycle.dynamics.simulation import simulate as run
+    from epicycle.dynamics.stream import simulate_to_file
     from epicycle.errors import ConfigError
+    from epicycle.io import STREAM_SUFFIXES
 
     cfg = load(config, preset, set_)
     if out_path is not None and out_path.suffix.lower() not in (".parquet", ".csv", ".json"):
@@ -122,14 +126,22 @@ def simulate(
     writable(out_path)
     if start is not None and not 0 <= start < duration:
         raise ConfigError(f"--start {start}: the window must start in [0, {duration:g}) s (--duration)")
+    suffix = None if out_path is None else out_path.suffix.lower()
+    check_run(cfg, duration, fs, suffix)  # samples, memory: refused before anything runs
     cb, close = progress_callback(not as_json and err.is_terminal)
     try:
-        res = run(cfg, duration, fs, progress=cb)
+        if suffix in STREAM_SUFFIXES:
+            res = simulate_to_file(cfg, duration, fs, out_path, start=start, progress=cb)
+        else:
+            res = run(cfg, duration, fs, progress=cb)
     finally:
         close()
-    if out_path is not None:
-        res.save(out_path)
-    summary = res.summary(start=start)
+    if suffix in STREAM_SUFFIXES:
+        summary = res.summary
+    else:
+        if out_path is not None:
+            res.save(out_path)
+        summary = res.summary(start=start)
     if as_json:
         if out_path is not None:
             summary["output"] = str(out_path)
@@ -233,7 +245,7 @@ def modes_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Natural frequencies and modes (linearised, mean mesh stiffness); resonance map; sensitivities."""
-    from epicycle.dynamics.modal import modes
+    from epicycle.dynamics.modal import check_campbell, modes
     from epicycle.errors import ConfigError
     from epicycle.plotting import save_figure
 
@@ -241,11 +253,12 @@ def modes_cmd(
     writable(out_path)
     if campbell and not speed_range:
         raise ConfigError("--campbell needs --speed-range A:B (rpm of the input member)")
+    speeds = check_campbell(_speed_range(speed_range), harmonics) if campbell else None
     res = modes(cfg)
     data = res.as_dict()
     camp = None
     if campbell:
-        camp = res.campbell(_speed_range(speed_range), harmonics)
+        camp = res.campbell(speeds, harmonics)
         data["campbell"] = camp.as_dict()
     if out_path is not None:
         save_figure(camp.plot() if camp is not None else res.plot(), out_path)

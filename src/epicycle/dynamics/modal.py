@@ -28,14 +28,33 @@ import numpy as np
 import scipy.linalg
 
 from epicycle.config import Config, validate_config
+from epicycle.config.limits import MAX_HARMONICS
 from epicycle.dynamics.layout import LinearLayout
 from epicycle.dynamics.model import build_model, linear_matrices, mesh_rows, without_excitation
-from epicycle.errors import ConfigError
+from epicycle.errors import ConfigError, ResourceError
 from epicycle.plotting import new_figure
 from epicycle.results import ReadOnly, Result, to_float
 
 _RIGID_TOL = 1e-9  # λ/λ_max below which a mode is a rigid-body mode
 _DEGENERATE_TOL = 1e-7  # relative spacing of eigenvalues treated as repeated
+
+
+def check_campbell(speed_range_rpm: tuple[float, float], harmonics: int) -> tuple[float, float]:
+    """Check a resonance map's input speed range (rpm, ``0 ≤ A < B``) and its number of mesh
+    harmonics (1 … :data:`~epicycle.config.limits.MAX_HARMONICS`, else a ResourceError);
+    returns the range. Raises ConfigError naming ``speed_range`` or ``harmonics``."""
+    lo, hi = speed_range_rpm
+    if not (0 <= lo < hi) or not math.isfinite(hi):
+        raise ConfigError(f"speed range must satisfy 0 ≤ A < B (got {lo}:{hi})", parameter="speed_range")
+    if isinstance(harmonics, bool) or not isinstance(harmonics, int | np.integer) or harmonics < 1:
+        raise ConfigError(f"harmonics must be a whole number ≥ 1 (got {harmonics!r})", parameter="harmonics")
+    if harmonics > MAX_HARMONICS:
+        raise ResourceError(
+            f"{harmonics} mesh harmonics: a resonance map lists at most {MAX_HARMONICS} "
+            "(epicycle.config.limits; each adds a line per mode to the table and the figure)",
+            parameter="harmonics",
+        )
+    return float(lo), float(hi)
 
 
 @dataclass(frozen=True)
@@ -199,11 +218,7 @@ class ModalResult(Result):
     ) -> CampbellResult:
         """Mesh-harmonic excitation lines against input speed and their crossings with the modes."""
         gs = self.config.gear_set
-        lo, hi = speed_range_rpm
-        if not (0 <= lo < hi) or not math.isfinite(hi):
-            raise ConfigError(f"speed range must satisfy 0 ≤ A < B (got {lo}:{hi})", parameter="speed_range")
-        if harmonics < 1:
-            raise ConfigError(f"harmonics must be ≥ 1 (got {harmonics})", parameter="harmonics")
+        lo, hi = check_campbell(speed_range_rpm, harmonics)
         drive_carrier = self.config.model.drive == "carrier"
         ratio = self.ratio
         # mesh frequency per input rpm: f_m = Z_r·f_c
@@ -215,8 +230,9 @@ class ModalResult(Result):
             else {h for h in range(1, harmonics + 1) if (h * gs.sun_teeth) % gs.n_planets == 0}
         )
         crossings = []
+        groups = self.groups()
         for h in range(1, harmonics + 1):
-            for m in self.groups():
+            for m in groups:
                 if m.type == "rigid body":
                     continue
                 speed = m.frequency_hz / (h * per_rpm)

@@ -10,6 +10,7 @@ provenance. Everything it holds is read-only.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,118 @@ _FORMAT = 1
 
 def _float64(x: Any) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=float)
+
+
+class BlockSum:
+    """The sum of a long series fed in pieces, the same to the last bit however it is cut.
+
+    numpy sums each block of :attr:`BLOCK` consecutive values, counted from the first value fed
+    (pairwise summation, the same whichever piece a block arrives in), and :func:`math.fsum` adds
+    the block sums exactly. A record held in memory and the same record streamed segment by
+    segment therefore give identical means.
+
+    Examples
+    --------
+    >>> x = np.random.default_rng(0).normal(size=200_001)
+    >>> whole, pieces = BlockSum(), BlockSum()
+    >>> whole.add(x)
+    >>> for part in np.array_split(x, 7):
+    ...     pieces.add(part)
+    >>> whole.total() == pieces.total(), whole.count
+    (True, 200001)
+    """
+
+    BLOCK = 65_536
+
+    def __init__(self) -> None:
+        self._sums: list[float] = []
+        self._carry = np.empty(0)
+        self.count = 0
+
+    def add(self, values: np.ndarray) -> None:
+        """Append ``values`` to the series."""
+        x = np.ascontiguousarray(values, dtype=float).ravel()
+        self.count += x.size
+        if self._carry.size:
+            x = np.concatenate([self._carry, x])
+        full = x.size - x.size % self.BLOCK
+        for i in range(0, full, self.BLOCK):
+            self._sums.append(float(np.add.reduce(x[i : i + self.BLOCK])))
+        self._carry = x[full:].copy()
+
+    def total(self) -> float:
+        """The sum of everything fed so far."""
+        return math.fsum([*self._sums, float(np.add.reduce(self._carry))])
+
+
+class ChannelStats:
+    """Mean, RMS and peak-to-peak of a channel fed in pieces (see :class:`BlockSum`)."""
+
+    def __init__(self) -> None:
+        self._sum, self._squares = BlockSum(), BlockSum()
+        self._lo, self._hi = math.inf, -math.inf
+
+    def add(self, values: np.ndarray) -> None:
+        """Append ``values`` to the channel."""
+        if values.size:
+            self._sum.add(values)
+            self._squares.add(values * values)
+            self._lo, self._hi = min(self._lo, float(values.min())), max(self._hi, float(values.max()))
+
+    def as_dict(self) -> dict[str, float]:
+        """``{"mean", "rms", "peak_to_peak"}`` of everything fed so far."""
+        n = self._sum.count
+        return {
+            "mean": self._sum.total() / n,
+            "rms": math.sqrt(self._squares.total() / n),
+            "peak_to_peak": self._hi - self._lo,
+        }
+
+
+def summary_data(
+    window: tuple[float, float],
+    stats: Mapping[str, ChannelStats],
+    energy: EnergyLedger,
+    solver: dict,
+    version: str,
+    seed: int | None,
+    config: Config,
+) -> dict[str, Any]:
+    """The summary of a run (:meth:`SimulationResult.summary`) from its channels' statistics."""
+    return {
+        "window_s": [float(window[0]), float(window[1])],
+        "channels": {name: st.as_dict() for name, st in stats.items()},
+        "energy": energy.as_dict(),
+        "energy_residual": energy.relative_residual,
+        "solver": dict(solver),
+        "version": version,
+        "seed": seed,
+        "config_name": config.name,
+        "paper_literal": config.model.paper_literal,
+    }
+
+
+def result_metadata(
+    config: Config,
+    version: str,
+    solver: dict,
+    energy: EnergyLedger,
+    seed: int | None,
+    final_state: np.ndarray | None,
+    meta: dict,
+) -> dict[str, Any]:
+    """The metadata a saved run carries (the Parquet schema's ``epicycle`` key, the CSV's first
+    line): configuration, version, solver statistics, energy ledger, seed, final state."""
+    return {
+        "format": _FORMAT,
+        "epicycle_version": version,
+        "config_toml": config.to_toml(),
+        "solver": solver,
+        "energy": {k: getattr(energy, k) for k in energy.__dataclass_fields__},
+        "seed": seed,
+        "final_state": None if final_state is None else np.asarray(final_state).tolist(),
+        "meta": meta,
+    }
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,23 +228,10 @@ class SimulationResult(Result):
             )
         stats = {}
         for name, v in self.channels.items():
-            w = v[mask]
-            stats[name] = {
-                "mean": float(np.mean(w)),
-                "rms": float(np.sqrt(np.mean(w * w))),
-                "peak_to_peak": float(np.ptp(w)),
-            }
-        return {
-            "window_s": [float(self.time[mask][0]), float(self.time[mask][-1])],
-            "channels": stats,
-            "energy": self.energy.as_dict(),
-            "energy_residual": self.energy.relative_residual,
-            "solver": dict(self.solver),
-            "version": self.version,
-            "seed": self.seed,
-            "config_name": self.config.name,
-            "paper_literal": self.config.model.paper_literal,
-        }
+            stats[name] = ChannelStats()
+            stats[name].add(v[mask])
+        window = (self.time[mask][0], self.time[mask][-1])
+        return summary_data(window, stats, self.energy, self.solver, self.version, self.seed, self.config)
 
     def to_frame(self):
         """The channels as a pandas DataFrame with a ``time`` column first."""
@@ -166,16 +266,9 @@ class SimulationResult(Result):
 
     # ------------------------------------------------------------------ protocol and I/O
     def _metadata(self) -> dict:
-        return {
-            "format": _FORMAT,
-            "epicycle_version": self.version,
-            "config_toml": self.config.to_toml(),
-            "solver": self.solver,
-            "energy": {k: getattr(self.energy, k) for k in self.energy.__dataclass_fields__},
-            "seed": self.seed,
-            "final_state": None if self.final_state is None else self.final_state.tolist(),
-            "meta": self.meta,
-        }
+        return result_metadata(
+            self.config, self.version, self.solver, self.energy, self.seed, self.final_state, self.meta
+        )
 
     def as_dict(self) -> dict[str, Any]:
         """Everything as plain data: the metadata and every channel as a list (large for long runs;

@@ -79,6 +79,7 @@ def ring_sensor_signal(
     sensor_angle: float = 0.0,
     span: float = 2 * math.pi,
     ring_angle: ArrayLike | None = None,
+    mean_forces: ArrayLike | None = None,
 ) -> np.ndarray:
     """The dynamic ring-mesh force a transducer fixed on the ring sees (see the module text).
 
@@ -96,6 +97,10 @@ def ring_sensor_signal(
         Angular span of the transmission window, rad (see :func:`transmission_window`).
     ring_angle : array_like, shape (T,), optional
         Ring angle θ_r (torsional ring); default 0.
+    mean_forces : array_like, shape (N,), optional
+        The mean ring-mesh force ``F̄_rn`` of each planet over the whole record, N (default: the
+        mean of ``ring_forces``). Given, the signal of any stretch of a record is that stretch of
+        the whole record's signal: the window is a function of each sample's own angles only.
 
     Returns
     -------
@@ -119,4 +124,7 @@ def ring_sensor_signal(
         raise ValueError(f"ring_forces must have shape ({psi.size}, {th.size}) (got {f.shape})")
     rel = th - (0.0 if ring_angle is None else np.asarray(ring_angle, dtype=float)) - sensor_angle
     w = transmission_window(rel[None, :] + psi[:, None], span)
-    return np.sum(w * (f - f.mean(axis=1, keepdims=True)), axis=0)
+    mean = f.mean(axis=1) if mean_forces is None else np.asarray(mean_forces, dtype=float)
+    if mean.shape != (psi.size,):
+        raise ValueError(f"mean_forces must have shape ({psi.size},) (got {mean.shape})")
+    return np.sum(w * (f - mean[:, None]), axis=0)

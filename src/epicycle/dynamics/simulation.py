@@ -4,37 +4,45 @@ The integrator is CyRK's compiled C++ solver suite (RK45 by default, chosen by m
 benchmarks/bench_solver.py and the README) driving the numba-compiled right-hand side through a C
 callback: no Python runs inside the time loop. The run is split into
 segments of ``solver.chunk`` seconds of model time (fixed by the configuration, so the same inputs
-always give the same outputs); between segments the state is checked and progress is reported.
+always give the same outputs); between segments the state is checked and progress is reported
+(:mod:`epicycle.dynamics.integration`). Before anything runs, the run's samples and memory are
+checked against the ceilings of :mod:`epicycle.config.limits`; a run too long to hold in memory
+streams to a file instead (:func:`epicycle.dynamics.stream.simulate_to_file`).
 """
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import math
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from epicycle.config import Config
+from epicycle.config.limits import MAX_SAMPLES, STREAM_ROW_GROUP_BYTES, check_memory
 from epicycle.dynamics.coordinates import coordinates
-from epicycle.dynamics.kernel import evaluate_samples_into, n_outputs, rhs_address
-from epicycle.dynamics.layout import KERNEL_SCALARS, LEDGER, PER_PLANET, output_index
+from epicycle.dynamics.integration import MemorySink, Run, integrate
+from epicycle.dynamics.kernel import n_outputs, rhs_address
+from epicycle.dynamics.layout import (
+    KERNEL_SCALARS,
+    LEDGER,
+    N_PER_PLANET,
+    PER_PLANET,
+    output_index,
+    state_size,
+)
 from epicycle.dynamics.ledger import EnergyLedger
 from epicycle.dynamics.machines import operating_point
 from epicycle.dynamics.model import Model, build_model
-from epicycle.dynamics.result import SimulationResult
+from epicycle.dynamics.result import BlockSum, SimulationResult
 from epicycle.dynamics.sensors import ring_sensor_signal
-from epicycle.errors import ConfigError, SolverError
-from epicycle.io import ModelInputs, read_model_inputs
+from epicycle.errors import ConfigError, ResourceError, SolverError
+from epicycle.io import STREAM_SUFFIXES, ModelInputs, read_model_inputs
 from epicycle.version import __version__
 
 logger = logging.getLogger(__name__)
-
-_METHODS = {"RK23": 3, "RK45": 4, "DOP853": 5, "BDF": 6, "LSODA": 7, "Radau": 8}
 
 
 @dataclass(frozen=True)
@@ -105,142 +113,118 @@ def absolute_tolerances(config: Config, model: Model, op) -> np.ndarray:
     return atol * a
 
 
-class _Solver:
-    """Thin ctypes binding to CyRK's C solver entry point (no numba compilation of the driver)."""
+def memory_estimate(config: Config, n_samples: int, fs: float, output: str | None = None) -> int:
+    """Bytes a run of ``n_samples`` at ``fs`` holds at its peak.
 
-    def __init__(self) -> None:
-        from CyRK.nb import numba_solver as ns
+    Held in memory (``output`` None), 8 B × (2·states + kernel outputs + 5·planets + 6) per
+    sample: the states (as integrated, then channel by channel), the kernel outputs, the channels
+    computed from them and the ring transducer's temporaries; saved as ``.json``, 180 B more per
+    value of every channel (Python floats in lists, then the text; measured).
+    Streamed to ``.parquet`` or ``.csv`` (:func:`epicycle.dynamics.stream.simulate_to_file`), two
+    segments of states and outputs and seven times a row group of channels
+    (:data:`~epicycle.config.limits.STREAM_ROW_GROUP_BYTES`), whatever the duration.
+    """
+    n = config.gear_set.n_planets
+    n_state = state_size(n)
+    n_out = N_PER_PLANET * n + len(KERNEL_SCALARS)
+    if output in STREAM_SUFFIXES:
+        per_segment = max(1, round(config.solver.chunk * fs))
+        return 8 * 2 * min(per_segment, n_samples) * (n_state + n_out) + 7 * STREAM_ROW_GROUP_BYTES
+    held = 8 * n_samples * (2 * n_state + n_out + 5 * n + 6)
+    n_channels = n_state + n_out + 2 * n  # an upper bound
+    return held + (180 * n_samples * (n_channels + 1) if output == ".json" else 0)
 
-        self._ns = ns
 
-    def solve(
-        self,
-        address: int,
-        t0: float,
-        t1: float,
-        y0: np.ndarray,
-        method: int,
-        params: np.ndarray,
-        t_eval: np.ndarray,
-        rtol: float,
-        atols: np.ndarray,
-        max_step: float,
-        max_steps: int,
-        out: np.ndarray,
-    ) -> tuple[int, int, bool, str]:
-        """Integrate from ``y0`` at ``t0`` to ``t1``; the states at ``t_eval`` are written into
-        ``out`` (one row each). Returns the number of states the solver produced, the steps,
-        success and the solver's message."""
-        ns = self._ns
-        rt = np.array([rtol])
-        ptr = ns.c_numba_cysolve_ivp(
-            address,
-            t0,
-            t1,
-            y0.ctypes.data,
-            y0.size,
-            method,
-            t_eval.size,
-            0,
-            params.ctypes.data,
-            params.size * 8,
-            max_steps,
-            4000,
-            False,
-            t_eval.ctypes.data,
-            t_eval.size,
-            None,
-            None,
-            0,
-            rt.ctypes.data,
-            1,
-            atols.ctypes.data,
-            atols.size,
-            max_step,
-            0.0,
-            False,
+def check_run(config: Config, duration: float, fs: float, output: str | None = None) -> int:
+    """Check a run's duration, sample rate and resources before anything is read or built;
+    returns its number of samples. ``output``: None (held in memory), or the suffix of the file it
+    goes to (``.parquet`` and ``.csv`` stream, ``.json`` is written from memory).
+
+    Raises
+    ------
+    ConfigError
+        ``duration`` or ``fs`` not positive and finite, fewer than 2 samples.
+    ResourceError
+        More samples than :data:`~epicycle.config.limits.MAX_SAMPLES`, or more memory than
+        :func:`~epicycle.config.limits.memory_limit` (:func:`memory_estimate`).
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        message = f"duration must be a positive number of seconds (got {duration})"
+        raise ConfigError(message, parameter="duration")
+    if not (math.isfinite(fs) and fs > 0):
+        raise ConfigError(f"fs must be a positive sample rate in Hz (got {fs})", parameter="fs")
+    n_samples = round(duration * fs)
+    if n_samples < 2:
+        message = f"duration·fs = {duration * fs:.3g}: at least 2 samples are needed"
+        raise ConfigError(message, parameter="duration")
+    if n_samples > MAX_SAMPLES:
+        raise ResourceError(
+            f"duration·fs = {n_samples:,} samples, more than the {MAX_SAMPLES:,} of one run "
+            "(epicycle.config.limits): shorten the run, lower fs, or split it into runs continued "
+            "from each other's final_state",
+            parameter="duration",
         )
-        if not ptr:
-            raise SolverError("the ODE solver could not be created")
-        try:
-            ok = bool(ns.c_get_success(ptr))
-            steps = int(ns.c_get_steps(ptr))
-            size, ndy = int(ns.c_get_size(ptr)), int(ns.c_get_num_dy(ptr))
-            message = ""
-            if not ok:
-                buf = ctypes.create_string_buffer(256)
-                ns.c_get_msg_buf(ptr, ctypes.addressof(buf), 256)
-                message = buf.value.decode(errors="replace")
-            rows = min(size, out.shape[0])  # size is checked against t_eval by the caller
-            if rows:  # straight from the solver's buffer into the run's array
-                ys = np.ctypeslib.as_array(ns.c_get_y_ptr(ptr), (rows, ndy))
-                out[:rows] = ys[:, : out.shape[1]]
-        finally:
-            ns.c_free(ptr)
-        return size, steps, ok, message
+    what = f"a run of {n_samples:,} samples (duration·fs)"
+    if output in STREAM_SUFFIXES:
+        what, way_out = what + " streamed", "use a shorter solver.chunk"
+    elif output == ".json":
+        what += " saved as JSON"
+        way_out = "write .parquet or .csv instead (streamed in bounded memory), shorten it, or lower fs"
+    else:
+        what += " held in memory"
+        way_out = (
+            "stream it to a file (simulate_to_file, .parquet or .csv; on the command line --out "
+            "FILE.parquet), shorten it, or lower fs"
+        )
+    check_memory(memory_estimate(config, n_samples, fs, output), what, way_out, parameter="duration")
+    return n_samples
 
 
-def _integrate(
-    model: Model, y: np.ndarray, t_all: np.ndarray, atols, max_step, solver, progress, wall0, outputs
-):
-    """Integrate segment by segment (``solver.chunk`` s of model time each), checking the state
-    between segments; returns the states at ``t_all``, the steps and the segments.
+def prepare(
+    config: Config,
+    duration: float,
+    fs: float,
+    initial_state: np.ndarray | None = None,
+    inputs: ModelInputs | None = None,
+    *,
+    output: str | None = None,
+) -> Run:
+    """Check the run (:func:`check_run`, before anything is read or built), then build its model
+    and initial state (see :func:`simulate` for the arguments).
 
-    The kernel outputs of samples ``0 … n − 2`` are written into ``outputs`` by a second thread,
-    one finished segment at a time, while the solver integrates the next (both release the GIL)."""
-    n_samples = t_all.size
-    fs = 1.0 / (t_all[1] - t_all[0])
-    address = rhs_address()
-    per_chunk = max(1, round(solver.chunk * fs))
-    y_out = np.empty((n_samples, model.n_state))
-    y_out[0] = y
-    backend = _Solver()
-    steps = 0
-    chunks = 0
-    i0 = 0
-    params = model.params
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        pending = []
-        while i0 < n_samples - 1:
-            i1 = min(i0 + per_chunk, n_samples - 1)
-            t_eval = np.ascontiguousarray(t_all[i0 : i1 + 1])
-            segment = y_out[i0 : i1 + 1]  # its first row is the segment's initial state, rewritten as is
-            rows, st, ok, message = backend.solve(
-                address,
-                t_eval[0],
-                t_eval[-1],
-                np.ascontiguousarray(y),
-                _METHODS[solver.method],
-                params,
-                t_eval,
-                solver.rtol,
-                atols,
-                max_step,
-                solver.max_steps_per_chunk,
-                segment,
-            )
-            steps += st
-            chunks += 1
-            if not ok or rows != t_eval.size:
-                raise SolverError(
-                    f"integration failed between t = {t_eval[0]:.6g} s and {t_eval[-1]:.6g} s after "
-                    f"{steps} steps: {message or 'incomplete output'} "
-                    "(the model may be unstable; check stiffness, damping and tolerances)"
-                )
-            finite = np.isfinite(segment).all(axis=1)
-            if not finite.all():
-                bad = int(np.argmax(~finite))
-                raise SolverError(f"the solution diverged (non-finite state) at t = {t_eval[bad]:.6g} s")
-            pending.append(
-                pool.submit(evaluate_samples_into, t_eval[:-1], segment[:-1], params, outputs[:, i0:i1])
-            )
-            y = segment[-1].copy()
-            i0 = i1
-            if progress is not None:
-                progress(i1 / (n_samples - 1), time.perf_counter() - wall0)
-        for job in pending:
-            job.result()
-    return y_out, steps, chunks
+    Raises
+    ------
+    ConfigError
+        As :func:`check_run`; a bad ``initial_state``.
+    ResourceError
+        As :func:`check_run`.
+    """
+    n_samples = check_run(config, duration, fs, output)
+    wall0 = time.perf_counter()
+    model = build_model(config, read_model_inputs(config) if inputs is None else inputs)
+    rhs_address()  # loads the compiled kernel: part of the load time
+    load_time = time.perf_counter() - wall0
+    try:
+        op = operating_point(config, model)
+    except ConfigError as err:
+        if config.solver.initial_state == "operating_point":
+            raise
+        logger.debug("no operating point (%s): tolerances scaled without it", err)
+        op = None
+    if initial_state is not None:
+        y = np.array(initial_state, dtype=float)
+        if y.shape != (model.n_state,) or not np.all(np.isfinite(y)):
+            raise ConfigError(f"initial_state must be {model.n_state} finite numbers (got shape {y.shape})")
+    elif op is not None:
+        y = _initial_state(config, model, op)
+    else:
+        y = np.zeros(model.n_state)
+    max_step = config.solver.max_step
+    if max_step is None:
+        f_mesh = model.mesh_frequency_nominal
+        max_step = 1.0 / (8.0 * f_mesh) if f_mesh > 0 else np.inf
+    atols = absolute_tolerances(config, model, op)
+    return Run(config, model, y, atols, float(max_step), fs, n_samples, wall0, load_time)
 
 
 def simulate(
@@ -286,6 +270,10 @@ def simulate(
     ------
     SolverError
         When the integration fails or the state diverges (never NaNs in the output).
+    ResourceError
+        Before anything runs, when the run would hold more memory than the ceiling of
+        :mod:`epicycle.config.limits` (a long run streams to a file with
+        :func:`epicycle.simulate_to_file` instead).
 
     Examples
     --------
@@ -294,73 +282,42 @@ def simulate(
     >>> res["sun_speed"].shape
     (100,)
     """
-    if not (math.isfinite(duration) and duration > 0):
-        message = f"duration must be a positive number of seconds (got {duration})"
-        raise ConfigError(message, parameter="duration")
-    if not (math.isfinite(fs) and fs > 0):
-        raise ConfigError(f"fs must be a positive sample rate in Hz (got {fs})", parameter="fs")
-    n_samples = round(duration * fs)
-    if n_samples < 2:
-        raise ConfigError(f"duration·fs = {duration * fs:.3g}: at least 2 samples are needed")
-    if n_samples > 200_000_000:
-        raise ConfigError(f"duration·fs = {n_samples} samples is too many for one run")
-
-    wall0 = time.perf_counter()
-    model = build_model(config, read_model_inputs(config) if inputs is None else inputs)
-    rhs_address()  # loads the compiled kernel: part of the load time
-    load_time = time.perf_counter() - wall0
-    try:
-        op = operating_point(config, model)
-    except ConfigError as err:
-        if config.solver.initial_state == "operating_point":
-            raise
-        logger.debug("no operating point (%s): tolerances scaled without it", err)
-        op = None
-    if initial_state is not None:
-        y = np.array(initial_state, dtype=float)
-        if y.shape != (model.n_state,) or not np.all(np.isfinite(y)):
-            raise ConfigError(f"initial_state must be {model.n_state} finite numbers (got shape {y.shape})")
-    elif op is not None:
-        y = _initial_state(config, model, op)
-    else:
-        y = np.zeros(model.n_state)
-    atols = absolute_tolerances(config, model, op)
-    solver = config.solver
-    max_step = solver.max_step
-    if max_step is None:
-        f_mesh = model.mesh_frequency_nominal
-        max_step = 1.0 / (8.0 * f_mesh) if f_mesh > 0 else np.inf
-
-    # one step past the last sample: the state at t = duration, where a continuation starts
-    t_all = np.arange(n_samples + 1) / fs
-    outputs = np.empty((n_outputs(model.params), n_samples))
-    y_all, steps, chunks = _integrate(model, y, t_all, atols, max_step, solver, progress, wall0, outputs)
-    wall = time.perf_counter() - wall0
-
-    stats = {
-        "backend": "CyRK",
-        "method": solver.method,
-        "rtol": solver.rtol,
-        "atol": solver.atol,
-        "max_step": float(max_step),
-        "steps": steps,
-        "segments": chunks,
-        "samples": n_samples,
-        "wall_time_s": wall,
-        "load_time_s": load_time,
-    }
+    run = prepare(config, duration, fs, initial_state, inputs)
+    model = run.model
+    sink = MemorySink(run.n_samples, model.n_state, n_outputs(model.params))
+    final, steps, chunks = integrate(run, sink, progress)
+    stats = run.stats(steps, chunks)
     logger.debug(
-        "simulated %.6g s of %r: %d steps in %d segments, %.3g s", duration, config.name, steps, chunks, wall
+        "simulated %.6g s of %r: %d steps in %d segments, %.3g s",
+        duration,
+        config.name,
+        steps,
+        chunks,
+        stats["wall_time_s"],
     )
-    return _assemble(config, model, t_all[:-1], y_all[:-1], outputs, stats, y_all[-1])
+    t = run.time(0, run.n_samples)
+    return _assemble(config, model, t, sink.states[:-1], sink.outputs, stats, final)
 
 
-def _assemble(
-    config: Config, model: Model, t: np.ndarray, y: np.ndarray, k: np.ndarray, stats: dict, final: np.ndarray
-) -> SimulationResult:
+def ring_force_rows(model: Model) -> list[int]:
+    """The rows of the kernel outputs that hold each planet's ring-mesh force."""
+    return [output_index("ring_mesh_force", model.n_planets, j) for j in range(model.n_planets)]
+
+
+def stored_energy_row(model: Model) -> int:
+    """The row of the kernel outputs that holds the stored energy."""
+    return output_index("stored_energy", model.n_planets)
+
+
+def assemble_channels(
+    config: Config, model: Model, y: np.ndarray, k: np.ndarray, ring_means: np.ndarray, stored0: float
+) -> dict[str, np.ndarray]:
+    """The named channels of samples whose states are the rows of ``y`` and kernel outputs the
+    columns of ``k``. Each sample's channels depend on that sample alone and on two numbers of the
+    whole run: each planet's mean ring-mesh force ``ring_means`` (the transducer sees no static
+    load) and the stored energy at the first sample ``stored0``; so a stretch of a run assembled
+    alone gives that stretch of the whole run's channels, bit for bit."""
     n, s = model.n_planets, model.state
-    if not np.all(np.isfinite(k)):
-        raise SolverError("the solution diverged: non-finite mesh forces")
     y = np.ascontiguousarray(y.T).T  # the same states, stored state by state: channels contiguous
     ch = coordinates(model, y)
     for name in PER_PLANET:
@@ -375,6 +332,7 @@ def _assemble(
         math.radians(vib.sensor_angle_deg),
         math.radians(vib.window_span_deg),
         ch.get("ring_angle"),
+        ring_means,
     )
     scal = {name: k[output_index(name, n)] for name in KERNEL_SCALARS}
     ch["motor_voltage"] = scal["motor_voltage"]
@@ -386,8 +344,20 @@ def _assemble(
     ch["controller_output"] = scal["controller_output"]
     for name, column in zip(LEDGER, y[:, s.ledger].T, strict=True):
         ch[f"energy_{name}"] = column
-    ch["energy_stored"] = scal["stored_energy"] - scal["stored_energy"][0]
-    ch = {name: np.ascontiguousarray(v, dtype=float) for name, v in ch.items()}
+    ch["energy_stored"] = scal["stored_energy"] - stored0
+    return {name: np.ascontiguousarray(v, dtype=float) for name, v in ch.items()}
+
+
+def _assemble(
+    config: Config, model: Model, t: np.ndarray, y: np.ndarray, k: np.ndarray, stats: dict, final: np.ndarray
+) -> SimulationResult:
+    if not np.all(np.isfinite(k)):
+        raise SolverError("the solution diverged: non-finite mesh forces")
+    sums = [BlockSum() for _ in range(model.n_planets)]
+    for total, row in zip(sums, ring_force_rows(model), strict=True):
+        total.add(k[row])
+    ring_means = np.array([total.total() / total.count for total in sums])
+    ch = assemble_channels(config, model, y, k, ring_means, float(k[stored_energy_row(model), 0]))
     return SimulationResult(
         time=t,
         channels=ch,

@@ -4,7 +4,8 @@ Data files are read with pandas/pyarrow only (never pickle or eval). Every probl
 :class:`~epicycle.errors.DataError` that names the file, the column and, where it applies, the row.
 Results are written to a temporary file in the target folder and renamed into place, so an
 interrupted write never leaves a half-written file behind. Modules: :mod:`.files` (safe writing,
-tables with metadata), :mod:`.records` (measured records), :mod:`.inputs` (a model's data files).
+tables with metadata), :mod:`.tables` (tables written piece by piece), :mod:`.records` (measured
+records), :mod:`.inputs` (a model's data files).
 """
 
 from epicycle.io.files import (
@@ -22,10 +23,13 @@ from epicycle.io.inputs import (
     read_torque_series,
 )
 from epicycle.io.records import Recording, read_columns, read_recording
+from epicycle.io.tables import STREAM_SUFFIXES, TableStream
 
 __all__ = [
+    "STREAM_SUFFIXES",
     "ModelInputs",
     "Recording",
+    "TableStream",
     "atomic_write",
     "check_series",
     "check_writable",

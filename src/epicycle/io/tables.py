@@ -1,0 +1,93 @@
+"""Tables written piece by piece: the format of :func:`epicycle.io.write_table_with_metadata`
+(float64 columns, the metadata in the Parquet schema under the key ``epicycle`` or on the CSV's
+first line ``# epicycle …``), for a table too long to hold in memory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from epicycle.errors import DataError
+
+STREAM_SUFFIXES = (".parquet", ".csv")
+
+
+class TableStream:
+    """Equal-length float columns appended to ``path`` one piece at a time (each piece of a
+    Parquet file is one row group); :meth:`close` finishes the file. ``suffix`` (``.parquet`` or
+    ``.csv``) gives the format when the path's own suffix does not (a temporary file). The
+    columns and the metadata read back as :func:`epicycle.io.read_table_with_metadata` reads a
+    table written at once.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from epicycle.io import read_table_with_metadata
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "t.parquet"
+    ...     with TableStream(path, '{"a": 1}') as table:
+    ...         table.write({"x": np.arange(3.0)})
+    ...         table.write({"x": np.arange(3.0, 5.0)})
+    ...     cols, text = read_table_with_metadata(path)
+    >>> cols["x"].tolist(), text
+    ([0.0, 1.0, 2.0, 3.0, 4.0], '{"a": 1}')
+    """
+
+    def __init__(self, path: str | Path, metadata: str, suffix: str | None = None) -> None:
+        self.path = Path(path)
+        self.suffix = (suffix or self.path.suffix).lower()
+        if self.suffix not in STREAM_SUFFIXES:
+            raise DataError(f"{self.path}: a streamed table is .parquet or .csv (got {self.suffix!r})")
+        self._metadata = metadata
+        self._writer = None
+        self._names: list[str] | None = None
+        self.rows = 0
+        self.pieces = 0
+
+    def __enter__(self) -> TableStream:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def write(self, columns: dict[str, np.ndarray]) -> None:
+        """Append ``columns`` (the same names, in the same order, every time)."""
+        if self._names is None:
+            self._names = list(columns)
+            self._open()
+        elif list(columns) != self._names:
+            raise ValueError("every piece of a streamed table must have the same columns")
+        values = [np.ascontiguousarray(v, dtype=np.float64) for v in columns.values()]
+        if self.suffix == ".parquet":
+            import pyarrow as pa
+
+            arrays = [pa.Array.from_buffers(pa.float64(), v.size, [None, pa.py_buffer(v)]) for v in values]
+            table = pa.Table.from_arrays(arrays, schema=self._writer.schema)
+            self._writer.write_table(table, row_group_size=max(1, table.num_rows))
+        else:
+            import pandas as pd
+
+            frame = pd.DataFrame(dict(zip(self._names, values, strict=True)))
+            frame.to_csv(self._writer, index=False, header=self.pieces == 0, float_format="%.17g")
+        self.rows += values[0].size if values else 0
+        self.pieces += 1
+
+    def _open(self) -> None:
+        if self.suffix == ".parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            fields = [pa.field(name, pa.float64()) for name in self._names]
+            schema = pa.schema(fields, metadata={b"epicycle": self._metadata.encode()})
+            # as write_table_with_metadata: no dictionary encoding of float channels
+            self._writer = pq.ParquetWriter(self.path, schema, use_dictionary=False)
+        else:
+            self._writer = open(self.path, "w", encoding="utf-8", newline="")
+            self._writer.write("# epicycle " + self._metadata + "\n")
+
+    def close(self) -> None:
+        """Finish the file (a table that received no piece is not created)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
