@@ -21,6 +21,8 @@ ceiling                    value           what it bounds
                                            records of a diagnosis threshold
 ``MAX_STUDY_SIZES``        50              defect sizes per type of a detectability study
 ``MAX_STUDY_RUNS``         2 000           simulations of one detectability study
+``MAX_STUDY_TRIALS``       1 000 000       noisy records it scores (simulations × SNRs ×
+                                           realizations)
 =========================  ==============  ======================================================
 
 A simulation written to ``.parquet`` or ``.csv`` (:func:`epicycle.simulate_to_file`, and
@@ -49,6 +51,7 @@ MAX_HARMONICS = 100
 MAX_REALIZATIONS = 10_000
 MAX_STUDY_SIZES = 50
 MAX_STUDY_RUNS = 2_000
+MAX_STUDY_TRIALS = 1_000_000
 STREAM_ROW_GROUP_BYTES = 32 * 2**20
 
 

@@ -37,6 +37,13 @@ from typing import Any
 
 import numpy as np
 
+from epicycle.config.limits import (
+    MAX_REALIZATIONS,
+    MAX_STUDY_RUNS,
+    MAX_STUDY_SIZES,
+    MAX_STUDY_TRIALS,
+    check_memory,
+)
 from epicycle.diagnosis.angle import AngleFrame, angle_frame
 from epicycle.diagnosis.detectability_result import INDICATORS, TYPES, DetectabilityResult, case_key
 from epicycle.diagnosis.lines import (
@@ -50,7 +57,7 @@ from epicycle.diagnosis.planets import identify_planet_from_vibration, planet_av
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.severity import equivalent_defect
 from epicycle.diagnosis.swing import carrier_swing, ripple_rms, swing_inputs, swing_profile
-from epicycle.errors import ConfigError, GeometryWarning
+from epicycle.errors import ConfigError, GeometryWarning, ResourceError
 from epicycle.io import ModelInputs, Recording
 from epicycle.signal import psd
 
@@ -59,6 +66,7 @@ __all__ = [
     "TYPES",
     "DetectabilityResult",
     "check_axes",
+    "check_work",
     "detectability",
     "detection_limit",
     "roc_auc",
@@ -357,6 +365,60 @@ def check_axes(speed_variations: tuple[float, ...], domain: str) -> tuple[float,
     return variations
 
 
+def check_work(
+    snrs: tuple[float, ...], n_sizes: int, runs_per_size: int, realizations: int, n_variations: int
+) -> int:
+    """Check a study's size before anything runs: finite SNRs, 2 … MAX_STUDY_SIZES sizes,
+    10 … MAX_REALIZATIONS realizations, at most MAX_STUDY_RUNS simulations and MAX_STUDY_TRIALS
+    scored noisy records (:mod:`epicycle.config.limits`); returns the number of simulations.
+    ``runs_per_size``: the locations × types simulated at each size.
+
+    Raises
+    ------
+    ConfigError, ResourceError
+        Naming the parameter (``snrs``, ``n_sizes``, ``realizations``).
+    """
+    if not snrs or not all(isinstance(s, int | float) and math.isfinite(s) for s in snrs):
+        raise ConfigError(f"SNRs must be finite numbers of dB (got {list(snrs)})", parameter="snrs")
+    for name, value, low, high in (
+        ("n_sizes", n_sizes, 2, MAX_STUDY_SIZES),
+        ("realizations", realizations, 10, MAX_REALIZATIONS),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"{name} must be a whole number ≥ {low} (got {value!r})", parameter=name)
+        if value > high:
+            raise ResourceError(
+                f"{name} = {value}: a study takes at most {high} (epicycle.config.limits)", parameter=name
+            )
+    runs = n_variations * (1 + runs_per_size * n_sizes)
+    if runs > MAX_STUDY_RUNS:
+        raise ResourceError(
+            f"the study would simulate {runs} records ({n_variations} speed variations × (1 healthy + "
+            f"{runs_per_size} locations×types × {n_sizes} sizes)), more than {MAX_STUDY_RUNS} "
+            "(epicycle.config.limits): fewer sizes, types, locations or speed variations",
+            parameter="n_sizes",
+        )
+    trials = runs * len(snrs) * realizations
+    if trials > MAX_STUDY_TRIALS:
+        raise ResourceError(
+            f"the study would score {trials:,} noisy records ({runs} records × {len(snrs)} SNRs × "
+            f"{realizations} realizations), more than {MAX_STUDY_TRIALS:,} (epicycle.config.limits): "
+            "fewer realizations or SNRs",
+            parameter="realizations",
+        )
+    return runs
+
+
+def _check_memory(cfg, duration: float, fs: float, n_sizes: int, realizations: int) -> None:
+    """The memory of one simulation, and of the records and noisy realizations held at once."""
+    from epicycle.dynamics.simulation import memory_estimate
+
+    n = round(duration * fs)
+    held = memory_estimate(cfg, n, fs) + 8 * n * (4 * n_sizes + 3 * len(CURRENTS) * realizations)
+    what = f"a study of {duration:.4g} s records ({n:,} samples at {fs:.4g} Hz) × {realizations} realizations"
+    check_memory(held, what, "shorter records (duration) or fewer realizations", parameter="duration")
+
+
 def detectability(
     preset: str = "paper",
     snrs: tuple[float, ...] = (10.0, 20.0, 30.0),
@@ -382,6 +444,9 @@ def detectability(
     from epicycle.gears.kinematics import fault_frequencies
 
     variations = check_axes(speed_variations, domain)
+    check_work(tuple(snrs), n_sizes, len(types) * len(locations), realizations, len(variations))
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"duration must be > 0 s (got {duration})", parameter="duration")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GeometryWarning)
         cfg = load_preset(preset, {"solver.initial_state": "operating_point"})
@@ -391,6 +456,7 @@ def detectability(
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, f_c)
     duration = duration or max(20 / min(ff[k] for k in DEFECT_FREQUENCY.values()), 4.0)
     f_max = (settings.mesh_harmonics + 0.6) * ff["mesh"]
+    _check_memory(cfg, duration, max(8 * f_max, 400.0), n_sizes, realizations)
     study = _Study(cfg, duration, max(8 * f_max, 400.0), f_max, realizations, np.random.default_rng(seed))
     snrs = tuple(float(s) for s in snrs)
     grid = {

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import asdict, dataclass
 from typing import Any
+
+from epicycle.config.limits import MAX_REALIZATIONS
+from epicycle.errors import ConfigError, ResourceError
 
 
 @dataclass(frozen=True)
@@ -28,6 +33,14 @@ class DiagnosisSettings:
         The recorded carrier angle (deg) at which planet 1 stands at the reference (ψ = 0) from
         which the planet positions and the transducer are measured: the tacho's zero offset.
 
+    Raises
+    ------
+    ConfigError
+        A value of the wrong type or out of range (a NaN angle, a rate outside (0, 0.5), …),
+        naming the field as ``parameter``.
+    ResourceError
+        More Monte Carlo ``realizations`` than :data:`~epicycle.config.limits.MAX_REALIZATIONS`.
+
     Examples
     --------
     >>> s = DiagnosisSettings(false_alarm_rate=0.05)
@@ -43,6 +56,33 @@ class DiagnosisSettings:
     seed: int = 0
     severity_duration: float | None = None
     planet1_angle_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        def number(name: str) -> float:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+                raise ConfigError(f"{name} must be a finite number (got {value!r})", parameter=name)
+            return float(value)
+
+        far = number("false_alarm_rate")
+        if not 0 < far < 0.5:
+            message = f"false_alarm_rate must lie in (0, 0.5) (got {far})"
+            raise ConfigError(message, parameter="false_alarm_rate")
+        number("planet1_angle_deg")
+        for name in ("harmonics", "mesh_harmonics", "sidebands", "realizations", "seed"):
+            value = getattr(self, name)
+            low = 0 if name == "seed" else 1
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+                raise ConfigError(f"{name} must be a whole number ≥ {low} (got {value!r})", parameter=name)
+        if self.realizations > MAX_REALIZATIONS:
+            raise ResourceError(
+                f"realizations = {self.realizations}: a Monte Carlo threshold uses at most "
+                f"{MAX_REALIZATIONS} noise records (epicycle.config.limits)",
+                parameter="realizations",
+            )
+        if self.severity_duration is not None and not number("severity_duration") > 0:
+            message = f"severity_duration must be > 0 s (got {self.severity_duration})"
+            raise ConfigError(message, parameter="severity_duration")
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as plain data."""

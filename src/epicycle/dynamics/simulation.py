@@ -131,8 +131,13 @@ def memory_estimate(config: Config, n_samples: int, fs: float, output: str | Non
         per_segment = max(1, round(config.solver.chunk * fs))
         return 8 * 2 * min(per_segment, n_samples) * (n_state + n_out) + 7 * STREAM_ROW_GROUP_BYTES
     held = 8 * n_samples * (2 * n_state + n_out + 5 * n + 6)
-    n_channels = n_state + n_out + 2 * n  # an upper bound
-    return held + (180 * n_samples * (n_channels + 1) if output == ".json" else 0)
+    return held + (180 * n_samples * column_count(config) if output == ".json" else 0)
+
+
+def column_count(config: Config) -> int:
+    """An upper bound on the columns of a saved run (``time`` and every channel)."""
+    n = config.gear_set.n_planets
+    return 1 + state_size(n) + N_PER_PLANET * n + len(KERNEL_SCALARS) + 2 * n
 
 
 def check_run(config: Config, duration: float, fs: float, output: str | None = None) -> int:

@@ -40,7 +40,13 @@ from epicycle.dynamics.kernel import n_outputs
 from epicycle.dynamics.layout import LEDGER
 from epicycle.dynamics.ledger import EnergyLedger
 from epicycle.dynamics.result import BlockSum, ChannelStats, result_metadata, summary_data
-from epicycle.dynamics.simulation import assemble_channels, prepare, ring_force_rows, stored_energy_row
+from epicycle.dynamics.simulation import (
+    assemble_channels,
+    column_count,
+    prepare,
+    ring_force_rows,
+    stored_energy_row,
+)
 from epicycle.errors import DataError, ResourceError, SolverError
 from epicycle.io import STREAM_SUFFIXES, ModelInputs, TableStream, atomic_write, check_writable
 from epicycle.results import dumps
@@ -117,9 +123,9 @@ class _Spill:
 
 def _check_disk(path: Path, run: Run) -> None:
     """Refuse a run whose file and spill would not fit on the output's file system."""
-    n, cols = run.n_samples, 1 + run.model.n_state + n_outputs(run.model.params) + 2 * run.model.n_planets
+    n, model = run.n_samples, run.model
     per_value = 8 if path.suffix.lower() == ".parquet" else _CSV_BYTES_PER_VALUE
-    needed = n * 8 * (run.model.n_state + n_outputs(run.model.params)) + n * cols * per_value
+    needed = n * 8 * (model.n_state + n_outputs(model.params)) + n * column_count(run.config) * per_value
     free = shutil.disk_usage(path.parent if str(path.parent) else ".").free
     if needed > free:
         raise ResourceError(
@@ -239,8 +245,7 @@ def _write(path: Path, run: Run, spill: _Spill, first: int, metadata: str, progr
         return i1
 
     def write(tmp: Path) -> None:
-        n_columns = 1 + run.model.n_state + n_outputs(run.model.params) + 2 * run.model.n_planets
-        out["rows"] = group = _group_rows(run, n_columns)
+        out["rows"] = group = _group_rows(run, column_count(run.config))
         with TableStream(tmp, metadata, path.suffix) as table:
             states, outputs, i0, held = [], [], 0, 0
             for y, k in spill.segments():

@@ -15,6 +15,7 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,8 @@ from typing import Any
 import numpy as np
 
 from epicycle.config import Config, load_config, load_preset
+from epicycle.config.limits import MAX_SIGNAL_BYTES, MAX_SWEEP_CASES, gigabytes
+from epicycle.errors import EpicycleError, ResourceError
 from epicycle.fleet.spec import Manifest, RecordEntry, SweepSpec, resolve, set_field
 
 
@@ -48,10 +51,61 @@ def content_id(data: Any) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def case_count(spec: SweepSpec) -> int:
+    """The number of cases the axes define (before any is built): the product of the list/grid
+    axes' lengths, times ``sampling.n`` when there are random axes (an upper bound: repeated draws
+    are listed once)."""
+    sizes = [len(a.values) if a.values is not None else a.grid.num for a in spec.axes if a.random is None]
+    n = math.prod(sizes)
+    return n * spec.sampling.n if any(a.random is not None for a in spec.axes) else n
+
+
+def check_size(spec: SweepSpec, base: Config) -> int:
+    """Check a sweep against the ceilings of :mod:`epicycle.config.limits` before any case is
+    built: its number of cases, the memory of one case (a run held in memory on a worker) and
+    the signals it writes with ``record.signals``; returns the number of cases.
+
+    Raises
+    ------
+    ResourceError
+        Above a ceiling, with the estimate and a way out.
+    """
+    from epicycle.dynamics.simulation import check_run, column_count
+
+    n = case_count(spec)
+    if n > MAX_SWEEP_CASES:
+        sizes = [len(a.values) if a.values is not None else a.grid.num for a in spec.axes if a.random is None]
+        product = " × ".join(map(str, sizes)) + " values of its axes" if sizes else "random axes"
+        if any(a.random is not None for a in spec.axes):
+            product += f" × sampling.n = {spec.sampling.n}"
+        raise ResourceError(
+            f"sweep {spec.name!r}: {n:,} cases ({product}), "
+            f"more than {MAX_SWEEP_CASES:,} (epicycle.config.limits): fewer axis values or grid points, "
+            "random axes with a smaller sampling.n, or several sweeps"
+        )
+    run = spec.run
+    try:
+        samples = check_run(base, run.duration, run.fs)
+    except EpicycleError as err:
+        raise ResourceError(f"sweep {spec.name!r}: run.duration and run.fs: {err}") from None
+    if spec.record.signals:
+        per_case = 8 * samples * column_count(base)
+        if n * per_case > MAX_SIGNAL_BYTES:
+            raise ResourceError(
+                f"sweep {spec.name!r}: record.signals = true writes about {gigabytes(n * per_case)} of "
+                f"signals ({n:,} cases × {samples:,} samples), more than {gigabytes(MAX_SIGNAL_BYTES)} "
+                "(epicycle.config.limits): a summary-only sweep (record.signals = false), fewer cases "
+                "or shorter runs"
+            )
+    return n
+
+
 def cases(spec: SweepSpec, base: Config) -> list[Case]:
     """Every case of the sweep: the product of the list/grid axes, times ``sampling.n`` joint
     draws of the random axes (seeded), in that order. Draws that repeat a case already listed
-    (a ``choice`` axis drawing the same values twice) are listed once."""
+    (a ``choice`` axis drawing the same values twice) are listed once. The sweep's size is
+    checked first (:func:`check_size`)."""
+    check_size(spec, base)
     det = [a for a in spec.axes if a.random is None]
     ran = [a for a in spec.axes if a.random is not None]
     rng = np.random.default_rng(spec.sampling.seed)

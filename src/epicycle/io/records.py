@@ -3,6 +3,7 @@ channel selection, sample rate, carrier angle (angle, tacho or speed channel), c
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +33,6 @@ def read_columns(path: str | Path, columns: list[str]) -> dict[str, np.ndarray]:
             raise DataError(f"{path}: missing column {col!r} (columns: {avail})")
         out[col] = _numeric(path, col, cols[col], "column")
     return out
-
 
 
 @dataclass(frozen=True)
@@ -103,8 +103,47 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
                 ) from None
             return {k: np.atleast_1d(np.asarray(v)) for k, v in data.items() if not k.startswith("__")}
         if suffix == ".tdms":
-            from nptdms import TdmsFile
+            return _tdms_columns(path)
+    except DataError:
+        raise
+    except Exception as err:
+        raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
+    raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat, .tdms or .json)")
 
+
+class _Collect(logging.Filter):
+    """Keeps, and stops, the records npTDMS logs while a file is read (its loggers print them to
+    stderr themselves)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.messages: list[str] = []
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno >= logging.WARNING:
+            self.messages.append(record.getMessage())
+        return False
+
+
+def _tdms_columns(path: Path) -> dict[str, np.ndarray]:
+    """The channels of a TDMS file. npTDMS reports a damaged file (truncated, bad metadata, an
+    unknown scaling) through its own loggers, which print to stderr; they are silenced while the
+    file is read (a filter on each of its loggers and on their handlers, which loggers created
+    during the read share), and a file about which npTDMS warned is refused with its first
+    message."""
+    from nptdms import TdmsFile
+
+    loggers = [
+        logging.getLogger(name)
+        for name in list(logging.root.manager.loggerDict)
+        if name == "nptdms" or name.startswith("nptdms.")
+    ]
+    handlers = list({id(h): h for lg in loggers for h in lg.handlers}.values())
+    collect = _Collect()
+    for target in [*loggers, *handlers]:
+        target.addFilter(collect)
+    try:
+        try:
             out = {}
             with TdmsFile.open(path) as tdms:
                 for group in tdms.groups():
@@ -115,12 +154,19 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
                         inc = ch.properties.get("wf_increment")
                         if inc:
                             out.setdefault("__wf_increment__", np.array([float(inc)]))
-            return out
-    except DataError:
-        raise
-    except Exception as err:
-        raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
-    raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat, .tdms or .json)")
+        except Exception as err:
+            raise DataError(f"{path}: cannot be read as tdms: {_first_line(str(err))}") from None
+    finally:
+        for target in [*loggers, *handlers]:
+            target.removeFilter(collect)
+    if collect.messages:
+        raise DataError(f"{path}: a damaged TDMS file (npTDMS: {_first_line(collect.messages[0])})")
+    return out
+
+
+def _first_line(text: str, limit: int = 160) -> str:
+    line = text.strip().splitlines()[0] if text.strip() else ""
+    return line if len(line) <= limit else line[: limit - 1] + "…"
 
 
 def _numeric(path: Path, name: str, raw: np.ndarray, kind: str = "channel") -> np.ndarray:
@@ -191,6 +237,11 @@ def _carrier_angle(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
     a = _numeric(path, name, raw)
     if a.size > 1 and np.any(np.abs(np.diff(a)) > np.pi):
         a = np.unwrap(a, period=2 * np.pi)
+    if a.size > 1 and a[-1] == a[0]:
+        raise DataError(
+            f"{path}: channel {name!r}: the carrier angle does not advance over the record (it "
+            f"starts and ends at {a[0]:.6g} rad): not a carrier angle of a turning carrier"
+        )
     if a.size > 1 and a[-1] < a[0]:
         raise DataError(
             f"{path}: channel {name!r}: the carrier angle decreases over the record ({a[0]:.6g} to "
