@@ -158,11 +158,12 @@ def _spec(folder: Path, body: str) -> Path:
             "run.duration",
         ),
         (  # full signals of 2000 cases × 2·10⁶ samples
-            '[run]\nduration = 200.0\nfs = 1e4\n[record]\nsignals = true\n[[axes]]\nfield = '
+            "[run]\nduration = 200.0\nfs = 1e4\n[record]\nsignals = true\n[[axes]]\nfield = "
             '"mesh.sun_stiffness"\ngrid = {start = 1e9, stop = 2e9, num = 2000}\n',
             "record.signals = false",
         ),
     ],
+    ids=["9e6-grid", "1e12-grid", "1e9-draws", "case-memory", "signals"],
 )
 def test_sweeps_above_the_ceilings(capsys, folder, body, needle):
     spec = _spec(folder, body)
@@ -176,7 +177,8 @@ def test_the_case_count_comes_from_the_axes_alone(tmp_path):
     body = (
         '[sampling]\nn = 7\n[[axes]]\nfield = "mesh.sun_stiffness"\nvalues = [1e9, 2e9, 3e9]\n'
         '[[axes]]\nfield = "mesh.backlash"\ngrid = {start = 0.0, stop = 1e-4, num = 5}\n'
-        '[[axes]]\nfield = "mesh.ring_stiffness"\nrandom = {distribution = "uniform", low = 1e9, high = 2e9}\n'
+        '[[axes]]\nfield = "mesh.ring_stiffness"\n'
+        'random = {distribution = "uniform", low = 1e9, high = 2e9}\n'
     )
     spec, base = load_spec(_spec(tmp_path, body))
     assert case_count(spec) == 3 * 5 * 7 == check_size(spec, base)
