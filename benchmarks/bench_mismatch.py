@@ -187,7 +187,7 @@ def equivalent_truth(machine, truth, res, rec) -> float | None:
         r = simulated_recording(config, duration, fs, list(CHANNELS))
         r = angle_frame(machine, settings, r.carrier_angle, r.fs).record(r)
         given = {"thresholds": dict.fromkeys(LOCATIONS, 1.0), "families": families}
-        return analyse(r, machine, settings, 1.0, **given)["excess"][loc]
+        return analyse(r, machine, settings, 1.0, **given).excess[loc]
 
     measured = excess(at_speed.with_defects(truth["defect"]))
 

@@ -140,7 +140,7 @@ def test_healthy_swinging_records_keep_the_false_alarm_rate_in_the_angle_domain(
         rec = noisy(run, rng, angle=True)
         frame = angle_frame(rig, settings, rec.carrier_angle, rec.fs)
         a = analyse(frame.record(rec), rig, settings, 1.0)
-        alarms += any(a["statistics"][k] > a["thresholds"][k] for k in a["statistics"])
+        alarms += any(a.statistics[k] > a.thresholds[k] for k in a.statistics)
     assert alarms <= 6  # designed 20 %: binomial(10, 0.2) gives ≤ 6 alarms in 99.9 % of runs
 
 
@@ -154,8 +154,8 @@ def test_a_swinging_sun_spall_is_found_in_the_angle_domain_and_missed_in_time():
     in_angle = analyse(frame.record(rec), rig, settings, 1.0)
     in_time = analyse(Recording("time", rec.fs, rec.channels), rig, settings, frame.carrier_hz)
     # measured: ratio 6.2 in the angle domain, 0.8 in time (the swing smears the lines over ±8 %)
-    assert in_angle["statistics"]["sun"] > 3 * in_angle["thresholds"]["sun"]
-    assert in_time["statistics"]["sun"] < in_time["thresholds"]["sun"]
+    assert in_angle.statistics["sun"] > 3 * in_angle.thresholds["sun"]
+    assert in_time.statistics["sun"] < in_time.thresholds["sun"]
 
 
 def test_diagnose_reports_the_speed_swing(swinging):

@@ -15,6 +15,7 @@ from epicycle import DataError, load_preset, simulate
 from epicycle.cli.app import main
 from epicycle.config import Crack, Spall
 from epicycle.diagnosis import DetectabilityResult, DiagnosisResult, DiagnosisSettings, analyse, diagnose
+from epicycle.diagnosis.analysis import LineAnalysis
 from epicycle.diagnosis.angle import to_angle_domain
 from epicycle.io import Recording, read_recording
 from epicycle.results import to_plain
@@ -50,14 +51,37 @@ def test_threshold_keeps_its_false_alarm_rate_on_fresh_noise(paper, healthy_run)
             noisy(healthy_run, rng),
             paper,
             settings,
-            carrier_hz=first["carrier_hz"],
-            thresholds=first["thresholds"],
-            families=first["families"],
+            carrier_hz=first.carrier_hz,
+            thresholds=first.thresholds,
+            families=first.families,
         )
-        alarms += any(a["statistics"][loc] > a["thresholds"][loc] for loc in a["statistics"])
+        alarms += any(a.statistics[loc] > a.thresholds[loc] for loc in a.statistics)
     # binomial(150, 0.1): mean 15, 99.9 % of outcomes within [4, 29]
     assert 4 <= alarms <= 29, alarms
 
+
+
+def test_analyse_returns_a_frozen_typed_analysis(paper, healthy_run):
+    """``analyse`` returns a :class:`LineAnalysis`, not a dict: frozen, with plain-data ``as_dict``
+    (strict JSON), its spectra on the resolution it states and a guard over every family line."""
+    a = analyse(noisy(healthy_run, np.random.default_rng(5)), paper, DiagnosisSettings(realizations=40))
+    assert isinstance(a, LineAnalysis)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.carrier_hz = 1.0  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        a.statistics["sun"] = 0.0  # read-only all the way down
+    with pytest.raises(ValueError):
+        a.families["sun"][0] = 0.0
+    data = strict_json(json.dumps(a.as_dict()))
+    locations = {"sun", "planet", "ring"}
+    assert set(data["statistics"]) == set(data["thresholds"]) == set(data["families"]) == locations
+    assert set(data["spectra"]) == {"motor_current", "generator_current"}
+    f, p = a.spectra["generator_current"]
+    assert f.size == p.size == a.n // 2 + 1 and math.isclose(f[1] - f[0], a.resolution)
+    guard = a.guard()
+    for lines in a.families.values():
+        assert guard[np.rint(lines / a.resolution).astype(int)].all()
+    assert a.speed_source.startswith("mesh") and abs(a.carrier_hz * 87 - a.frequencies["mesh"]) < 1e-9
 
 @pytest.mark.parametrize(
     "defect",
@@ -91,7 +115,7 @@ def test_detects_locates_and_sizes(paper, defect):
     def in_angle(rec):
         return to_angle_domain(rec, paper, settings, res.carrier_hz)[0]
 
-    excess = [analyse(in_angle(noisy(run, rng)), paper, **given)["excess"][res.location] for _ in range(30)]
+    excess = [analyse(in_angle(noisy(run, rng)), paper, **given).excess[res.location] for _ in range(30)]
     spread = np.ptp(np.quantile(np.sqrt(np.asarray(excess) / np.mean(excess)), [0.025, 0.975]))
     n_lo, n_hi = res.severity_noise_interval
     ratio = ((n_hi - n_lo) / res.severity) / spread

@@ -102,9 +102,9 @@ def test_threshold_keeps_its_false_alarm_rate_on_resonant_noise(paper):
 
     settings = DiagnosisSettings(false_alarm_rate=0.1, realizations=400, seed=12)
     first = analyse(record(), paper, settings)
-    given = dict(carrier_hz=first["carrier_hz"], thresholds=first["thresholds"], families=first["families"])
+    given = dict(carrier_hz=first.carrier_hz, thresholds=first.thresholds, families=first.families)
     alarms, trials = 0, 150
     for _ in range(trials):
         a = analyse(record(), paper, settings, **given)
-        alarms += any(a["statistics"][loc] > a["thresholds"][loc] for loc in a["statistics"])
+        alarms += any(a.statistics[loc] > a.thresholds[loc] for loc in a.statistics)
     assert 4 <= alarms <= 29, alarms

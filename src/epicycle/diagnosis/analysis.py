@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,86 @@ from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.speed import estimate_carrier_hz
 from epicycle.diagnosis.thresholds import null_thresholds
 from epicycle.errors import DataError
+from epicycle.results import ReadOnly, to_plain
 from epicycle.signal import psd
+
+
+@dataclass(frozen=True)
+class LineAnalysis(ReadOnly):
+    """What :func:`analyse` finds in a record (steps 1–4 of :mod:`epicycle.diagnosis`).
+
+    An intermediate object, read-only all the way down (:class:`epicycle.results.ReadOnly`):
+    :func:`epicycle.diagnosis.diagnose` turns it into a
+    :class:`~epicycle.diagnosis.result.DiagnosisResult`, the severity fit compares the model's with
+    the record's. Units are those of the record: Hz and s for a record in time, carrier orders and
+    revolutions for one in the carrier-angle domain (:mod:`epicycle.diagnosis.angle`); powers are
+    in the channels' units squared (A² for currents). Dictionaries keyed by location hold
+    ``"sun"``, ``"planet"`` and ``"ring"``.
+
+    Attributes
+    ----------
+    statistics : dict of str to float
+        The detection statistic ``T_L`` per location: the family's noise-normalised lobe powers,
+        summed over the lines and the channels (dimensionless; a sum of unit-mean terms under
+        "no defect").
+    thresholds : dict of str to float
+        Detection threshold of ``T_L`` per location (Monte Carlo, or as given to :func:`analyse`).
+    own_statistics : dict of str to float
+        ``T_L`` over the location's *own* lines (those no other location's impact comb reaches).
+    own_thresholds : dict of str to float or None
+        Their thresholds; None when the thresholds were given (no Monte Carlo ran).
+    excess : dict of str to float
+        Excess power of each family over its lobes' expected noise, summed over the channels
+        (units²): what the severity fit matches.
+    indicators : dict of str to dict
+        The classic indicators per channel (:func:`current_indicators`); empty when not asked for.
+    spectra : dict of str to (ndarray, ndarray)
+        Per channel, the frequencies (Hz or orders) and the one-sided PSD (units²/Hz or per order)
+        of the band-limited channel.
+    families : dict of str to ndarray
+        The lines of each location's family (Hz or orders), after those a baseline carries left.
+    carrier_hz : float
+        Carrier frequency (Hz; 1.0 in the carrier-angle domain).
+    speed_source : str
+        Where ``carrier_hz`` came from (``"given"`` when passed to :func:`analyse`).
+    frequencies : dict of str to float
+        The kinematic frequencies at ``carrier_hz``
+        (:func:`epicycle.gears.kinematics.fault_frequencies`: ``"mesh"``, the defect frequencies).
+    rate : float
+        Sample rate of the band-limited channels (Hz, or samples per revolution).
+    n : int
+        Samples per band-limited channel.
+    """
+
+    statistics: dict[str, float]
+    thresholds: dict[str, float]
+    own_statistics: dict[str, float]
+    own_thresholds: dict[str, float] | None
+    excess: dict[str, float]
+    indicators: dict[str, dict[str, float]]
+    spectra: dict[str, tuple[np.ndarray, np.ndarray]]
+    families: dict[str, np.ndarray]
+    carrier_hz: float
+    speed_source: str
+    frequencies: dict[str, float]
+    rate: float
+    n: int
+
+    @property
+    def resolution(self) -> float:
+        """Spectral resolution, Hz (or orders): ``rate / n``."""
+        return self.rate / self.n
+
+    def guard(self) -> np.ndarray:
+        """The guard mask of the spectra's bins (:func:`epicycle.diagnosis.lines.guard_mask`: mesh
+        harmonics and every family line), as the statistics used it."""
+        f0 = next(iter(self.spectra.values()))[0]
+        return guard_mask(f0, self.families, self.frequencies, self.resolution)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The analysis as JSON-ready plain data (:func:`epicycle.results.to_plain`: lists for the
+        arrays, None for NaN)."""
+        return to_plain({f.name: getattr(self, f.name) for f in fields(self)})
 
 
 def drop_carried_lines(
@@ -115,7 +195,7 @@ def analyse(
     thresholds: dict[str, float] | None = None,
     families: dict[str, np.ndarray] | None = None,
     indicators: bool = True,
-) -> dict[str, Any]:
+) -> LineAnalysis:
     """Statistics, thresholds and indicators of a record (steps 1–4 of :mod:`epicycle.diagnosis`).
 
     Parameters
@@ -138,10 +218,9 @@ def analyse(
 
     Returns
     -------
-    dict
-        ``statistics``, ``thresholds``, ``own_statistics``, ``own_thresholds``, ``excess`` (per
-        location, summed over the channels), ``indicators`` (per channel), ``spectra``,
-        ``families``, ``carrier_hz``, ``speed_source``, ``frequencies``, ``rate``, ``n``.
+    LineAnalysis
+        The statistics and thresholds per location, the families' excess powers, the indicators
+        per channel, the spectra and families behind them.
     """
     settings = settings or DiagnosisSettings()
     if carrier_hz is None:
@@ -190,18 +269,18 @@ def analyse(
         )
     else:
         own_thresholds = None
-    return {
-        "statistics": stats,
-        "thresholds": thresholds,
-        "own_statistics": own,
-        "own_thresholds": own_thresholds,
-        "excess": excess,
-        "indicators": table,
-        "spectra": spectra,
-        "families": families,
-        "carrier_hz": carrier_hz,
-        "speed_source": source,
-        "frequencies": ff,
-        "rate": rate,
-        "n": n,
-    }
+    return LineAnalysis(
+        statistics=stats,
+        thresholds=thresholds,
+        own_statistics=own,
+        own_thresholds=own_thresholds,
+        excess=excess,
+        indicators=table,
+        spectra=spectra,
+        families=families,
+        carrier_hz=carrier_hz,
+        speed_source=source,
+        frequencies=ff,
+        rate=rate,
+        n=n,
+    )

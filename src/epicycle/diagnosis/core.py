@@ -111,14 +111,14 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     else:
         angle, _ = carrier_angle(baseline, config, estimate_carrier_hz(baseline, config)[0])
     a = analyse(in_angle, config, settings, 1.0, frame.record(baseline, angle))
-    averages = {}
+    averages, indicators = {}, dict(a.indicators)
     if "vibration" in full.channels:
         if full.carrier_angle is not None and planet_turns(full, at_speed) >= MIN_PLANET_TURNS:
             averages = planet_averages(full, at_speed)
-        a["indicators"]["vibration"] = vibration_indicators(full, at_speed, averages)
-    ratios = {loc: a["statistics"][loc] / a["thresholds"][loc] for loc in LOCATIONS}
+        indicators["vibration"] = vibration_indicators(full, at_speed, averages)
+    ratios = {loc: a.statistics[loc] / a.thresholds[loc] for loc in LOCATIONS}
     detected = any(r > 1 for r in ratios.values())
-    own = {loc: a["own_statistics"][loc] / a["own_thresholds"][loc] for loc in LOCATIONS}
+    own = {loc: a.own_statistics[loc] / a.own_thresholds[loc] for loc in LOCATIONS}
     location = max(own, key=own.get) if detected else None
     reason = (
         planet_reason(config, full)
@@ -147,16 +147,16 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         severity_noise_interval=None if estimate is None else estimate.noise_interval,
         te_area=None if estimate is None else estimate.te_area,
         te_area_interval=None if estimate is None else estimate.te_area_interval,
-        statistics=a["statistics"],
-        thresholds=a["thresholds"],
+        statistics=a.statistics,
+        thresholds=a.thresholds,
         carrier_hz=carrier_hz,
         speed_source=source,
         speed_range_hz=frame.speed_range_hz,
-        indicators=a["indicators"],
+        indicators=indicators,
         settings=settings,
         source=recording.source,
-        families={k: v.tolist() for k, v in a["families"].items()},
+        families={k: v.tolist() for k, v in a.families.items()},
         location_ratios=own,
         planet_averages=averages,
-        spectrum=a["spectra"],
+        spectrum=a.spectra,
     )

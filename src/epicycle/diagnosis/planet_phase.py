@@ -44,7 +44,7 @@ from scipy.interpolate import CubicSpline
 from scipy.ndimage import median_filter
 from scipy.signal import butter, sosfiltfilt
 
-from epicycle.config import Spall
+from epicycle.diagnosis.severity import equivalent_defect
 from epicycle.gears.geometry import planet_tooth_count
 from epicycle.io import Recording
 
@@ -235,7 +235,7 @@ def flank_templates(at_speed, depth: float, chans: Sequence[str], mesh_hz: float
     orders = cycle_orders(zp)
     out = {}
     for flank in FLANKS:
-        spall = Spall(gear="planet", planet=1, tooth=1, depth=depth, flank=flank)
+        spall = equivalent_defect("planet", "spall", depth, planet=1, flank=flank)
         duration = 1.05 * (TEMPLATE_CYCLES * zp + 1) / mesh_hz
         res = simulate(at_speed.with_defects(spall), duration, TEMPLATE_RATE * mesh_hz)
         clock = gs.ring_teeth * res["carrier_angle"] / (2 * math.pi)

@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from epicycle.config import Crack, Spall
-from epicycle.diagnosis.analysis import analyse
+from epicycle.diagnosis.analysis import LineAnalysis, analyse
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.uncertainty import (
@@ -53,14 +53,15 @@ def config_at_speed(config, carrier_hz: float):
     return config.with_overrides(sets)
 
 
-def equivalent_defect(location: str, kind: str, size: float, planet: int = 1):
+def equivalent_defect(location: str, kind: str, size: float, planet: int = 1, flank: str = "sun"):
     """The equivalent defect on tooth 1 of the located gear: a spall of depth ``size`` (m; a
-    planet's on its sun flank) or a root crack of stiffness loss ``size`` (a planet's on both
-    flanks)."""
+    planet's on its ``flank``, by default the sun flank) or a root crack of stiffness loss ``size``
+    (a planet's on both flanks). The one definition behind the severity fit, the detectability
+    study and the planet templates."""
 
     on = {"gear": "planet", "planet": planet} if location == "planet" else {"gear": location}
     if kind == "spall":
-        return Spall(**on, tooth=1, depth=size, **({"flank": "sun"} if location == "planet" else {}))
+        return Spall(**on, tooth=1, depth=size, **({"flank": flank} if location == "planet" else {}))
     return Crack(**on, tooth=1, stiffness_loss=size)
 
 
@@ -133,7 +134,7 @@ def severity(
     recording,
     at_speed,
     location: str,
-    analysis: dict[str, Any],
+    analysis: LineAnalysis,
     settings: DiagnosisSettings,
     duration: float,
     fs: float,
@@ -155,20 +156,20 @@ def severity(
     of the located defect's period after ``SETTLING_PERIODS`` (at least 5.5 periods of the lowest
     defect frequency, at most ``duration``).
     """
-    measured = analysis["excess"][location]
+    measured = analysis.excess[location]
     if measured <= 0:
         return None
-    given = {"thresholds": dict.fromkeys(analysis["families"], 1.0), "families": analysis["families"]}
-    runs: dict[str, tuple[float, dict[str, Any]]] = {}
+    given = {"thresholds": dict.fromkeys(analysis.families, 1.0), "families": analysis.families}
+    runs: dict[str, tuple[float, LineAnalysis]] = {}
 
-    def model(config, span: float = duration, settle: float = 0.0) -> dict[str, Any]:
+    def model(config, span: float = duration, settle: float = 0.0) -> LineAnalysis:
         res = frame.record(simulated_recording(config, span, fs, chans, settle))  # in the record's domain
-        return analyse(res, at_speed, settings, analysis["carrier_hz"], **given, indicators=False)
+        return analyse(res, at_speed, settings, analysis.carrier_hz, **given, indicators=False)
 
     def fitted(kind: str, defective: Callable[[float], Any]) -> Callable[[float], float]:
         def run(size: float) -> float:
             runs[kind] = (size, model(defective(size)))
-            return runs[kind][1]["excess"][location]
+            return runs[kind][1].excess[location]
 
         return run
 
@@ -191,11 +192,11 @@ def severity(
     loss = fit_size(crack, measured, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
 
     # the analysis reads orders of the carrier: its frequencies × the carrier frequency are Hz
-    period = 1 / (analysis["frequencies"][DEFECT_FREQUENCY[location]] * frame.carrier_hz)
-    lowest = min(analysis["frequencies"][v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
+    period = 1 / (analysis.frequencies[DEFECT_FREQUENCY[location]] * frame.carrier_hz)
+    lowest = min(analysis.frequencies[v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
     span = min(max(SENSITIVITY_PERIODS * period, 5.5 / lowest), duration)
 
-    def perturbed(overrides: dict[str, Any]) -> dict[str, Any]:  # shorter runs, after settling
+    def perturbed(overrides: dict[str, Any]) -> LineAnalysis:  # shorter runs, after settling
         config = equivalent_spall(at_speed.with_overrides(overrides), location, depth)
         return model(config, span, SETTLING_PERIODS * period)
 

@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from epicycle.diagnosis.lines import guard_mask, lobe_noise, lobe_powers, noise_floors
+from epicycle.diagnosis.analysis import LineAnalysis
+from epicycle.diagnosis.lines import lobe_noise, lobe_powers, noise_floors
 from epicycle.diagnosis.thresholds import shaped_noise
 from epicycle.dynamics.machines import operating_point
 from epicycle.dynamics.model import build_model
@@ -247,7 +248,7 @@ def line_excess(spectra, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
 
 
 def noise_spread(
-    analysis: dict[str, Any], location: str, model_lines: np.ndarray, low: np.ndarray, seed: int
+    analysis: LineAnalysis, location: str, model_lines: np.ndarray, low: np.ndarray, seed: int
 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """Relative 95 % noise intervals of a size estimated as √(excess), for the whole family and for
     its low lines ``low``: ``NOISE_DRAWS`` copies of the record made of the model's lines
@@ -256,14 +257,13 @@ def noise_spread(
     lines out), analysed as the record is; the 2.5 % and 97.5 % quantiles of √(excess / mean), each
     widened to include 1."""
     rng = np.random.default_rng(seed)
-    lines = analysis["families"][location]
-    rate, n = analysis["rate"], analysis["n"]
-    f0 = next(iter(analysis["spectra"].values()))[0]
-    guard = guard_mask(f0, analysis["families"], analysis["frequencies"], rate / n)
+    lines = analysis.families[location]
+    rate, n = analysis.rate, analysis.n
+    guard = analysis.guard()
     t = np.arange(n) / rate
     total = np.zeros(NOISE_DRAWS)
     low_total = np.zeros(NOISE_DRAWS)
-    for (f, p), powers in zip(analysis["spectra"].values(), model_lines, strict=True):
+    for (f, p), powers in zip(analysis.spectra.values(), model_lines, strict=True):
         phases = rng.uniform(0, 2 * math.pi, lines.size)
         clean = np.sqrt(2 * powers) @ np.cos(2 * math.pi * np.outer(lines, t) + phases[:, None])
         floor = noise_floors(f, p, f, guard)
@@ -281,22 +281,19 @@ def noise_spread(
     return rel(total), (rel(low_total) if low.any() else (1.0, 1.0))
 
 
-def _line_excess_of(a: dict[str, Any], lines: np.ndarray) -> np.ndarray:
+def _line_excess_of(a: LineAnalysis, lines: np.ndarray) -> np.ndarray:
     """:func:`line_excess` of an analysis (:func:`epicycle.diagnosis.analysis.analyse`)."""
-    f = next(iter(a["spectra"].values()))[0]
-    return line_excess(
-        a["spectra"], lines, guard_mask(f, a["families"], a["frequencies"], a["rate"] / a["n"])
-    )
+    return line_excess(a.spectra, lines, a.guard())
 
 
 def assess(
-    analysis: dict[str, Any],
+    analysis: LineAnalysis,
     location: str,
     config,
     depth: float,
     loss: float | None,
-    runs: dict[str, tuple[float, dict[str, Any]]],
-    perturbed: Callable[[dict[str, Any]], dict[str, Any]],
+    runs: dict[str, tuple[float, LineAnalysis]],
+    perturbed: Callable[[dict[str, Any]], LineAnalysis],
     seed: int,
     ceiling: float,
 ) -> SeverityEstimate:
@@ -314,8 +311,8 @@ def assess(
     the reference shape) and the low-line estimate from the fitted crack's run (a pulse of another
     width and cause), widened by the low lines' noise and parameter spreads.
     """
-    lines = analysis["families"][location]
-    low = lines < 0.5 * analysis["frequencies"]["mesh"]
+    lines = analysis.families[location]
+    low = lines < 0.5 * analysis.frequencies["mesh"]
     measured_low = float(_line_excess_of(analysis, lines)[:, low].sum())
     d1, a1 = runs["spall"]
     at_d1 = _line_excess_of(a1, lines)
