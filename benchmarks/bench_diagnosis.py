@@ -22,6 +22,9 @@ and the located planet cases report whether the planet was named right, wrong, o
 With --tacho and no vibration the planet is named from the currents' mesh phase, which needs
 planets whose meshes are not in phase (the paper's 18/87 teeth are: use --set to change the tooth
 counts); --flanks draws the damaged flank of a planet pit, --planet-um the planet pits' depths.
+With --speed-channel the angle given is integrated from the carrier speed instead (zero at the
+first sample, as `epicycle diagnose --speed-column` reads it): no fixed zero, so no planet may be
+named (the "wrong" count must stay 0).
 """
 
 from __future__ import annotations
@@ -77,7 +80,10 @@ def ripple_rms(x: np.ndarray, fs: float) -> float:
     return float(np.std(sosfiltfilt(butter(4, 1.0, "highpass", fs=fs, output="sos"), x)))
 
 
-def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, variation, tacho, flanks):
+def case(
+    rng, base, ranges, defect: bool, duration, fs, locations, vibration, variation, tacho, flanks,
+    speed_channel=False,
+):  # fmt: skip
     cfg, inputs = operating(rng, base, duration, variation)
     truth = None
     if defect:
@@ -102,10 +108,15 @@ def case(rng, base, ranges, defect: bool, duration, fs, locations, vibration, va
     names += ["vibration"] if vibration else []
     ch = {k: res[k] + rng.normal(scale=ripple_rms(res[k], res.fs) / 10, size=res[k].size) for k in names}
     angle = res["carrier_angle"] if vibration or tacho else None
+    if angle is not None and speed_channel:  # the zero moves to the first sample
+        from epicycle.signal.orders import angle_from_speed
+
+        angle = angle_from_speed(res["carrier_speed"], res.fs)
     swing = carrier_swing(
         res["carrier_angle"], res.fs, tracking_hz(base, float(np.mean(res["carrier_speed"])) / (2 * np.pi))
     )
-    return Recording("held-out", res.fs, ch, angle), truth, sim_time, swing
+    source = "speed channel" if speed_channel else "angle channel"
+    return Recording("held-out", res.fs, ch, angle, source), truth, sim_time, swing
 
 
 def main() -> None:
@@ -129,6 +140,11 @@ def main() -> None:
         "(torque drive) within each record, two sines at 0.03-0.1 Hz",
     )
     ap.add_argument("--tacho", action="store_true", help="give the diagnosis the carrier angle")
+    ap.add_argument(
+        "--speed-channel",
+        action="store_true",
+        help="with --tacho or --vibration: the angle integrated from the carrier speed (no fixed zero)",
+    )
     ap.add_argument("--flanks", default="sun", help="flanks a planet pit is drawn on (sun, ring, both)")
     ap.add_argument("--planet-um", default=None, help="planet pit depth range, µm (MIN,MAX)")
     ap.add_argument(
@@ -160,6 +176,7 @@ def main() -> None:
             args.variation,
             args.tacho,
             args.flanks.split(","),
+            args.speed_channel,
         )
         swings.append(swing)
         t0 = time.perf_counter()
@@ -202,6 +219,7 @@ def main() -> None:
         "20 dB SNR (to the ripple above 1 Hz), "
         f"mean speed ±10 %, within-record carrier swing ±{100 * min(swings):.1f}–{100 * max(swings):.1f} %"
         f"{extra}{', tacho' if args.tacho else ', tacholess' if not args.vibration else ''}"
+        f"{' (angle from the speed channel)' if args.speed_channel else ''}"
     )
     print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
     print(

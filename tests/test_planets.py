@@ -4,6 +4,7 @@ simulation, and the identification on records it is not told about (start, flank
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -154,3 +155,64 @@ def test_planet_named_while_the_speed_wanders(tmp_path):
     at_speed = config_at_speed(nrel, float(np.mean(speed)) / (2 * math.pi))
     named, reason = identify_planet(rec, at_speed, 20e-6, ["generator_current"])
     assert named == 3, reason
+
+
+def test_planet_not_named_from_an_angle_without_a_fixed_zero(sequential, planet2_run, tmp_path, capsys):
+    """The planet is named from where the impacts fall against the carrier angle, so the angle's
+    zero must be the carrier's. The same planet-2 spall, recorded from a moment the carrier stands
+    a third of a mesh period past a zero of the sun-flank tooth count: its angle channel names
+    planet 2; the angle integrated from its speed channel (zero at the first sample) or from a
+    3-pulse tacho (zero at the first pulse), taken as absolute, puts the impacts on another
+    planet's phase. The diagnosis withholds the planet for those and for the tacholess estimate,
+    and names planet 2 from the speed channel once the zero is stated."""
+    from epicycle.cli.app import main
+    from epicycle.io import read_recording
+    from epicycle.signal.orders import angle_from_speed
+
+    rec = noisy(planet2_run, np.random.default_rng(4), angle=True)
+    theta = planet2_run["carrier_angle"]
+    z_r = sequential.gear_set.ring_teeth
+    window = np.arange(int(1.0 * rec.fs), int(1.2 * rec.fs))
+    i = int(window[np.argmin(np.abs((z_r * theta[window] / (2 * math.pi)) % 1 - 1 / 3))])
+    rows = slice(i, i + int(12.0 * rec.fs))
+    marks = np.mod(theta[rows] - 0.4, 2 * math.pi / 3) < 0.1  # 3 marks per revolution
+    columns = {
+        "time": np.arange(rows.stop - rows.start) / rec.fs,
+        **{k: v[rows] for k, v in rec.channels.items()},
+        "carrier_angle": theta[rows],
+        "carrier_speed": planet2_run["carrier_speed"][rows],
+        "tacho": marks.astype(float),
+    }
+    path = tmp_path / "planet2.csv"
+    table = np.column_stack(list(columns.values()))
+    np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="")
+    settings = DiagnosisSettings(realizations=60, severity_duration=4.0)
+
+    # the hazard: the speed channel's angle, taken as absolute, puts the impacts on another planet
+    speed_angle = angle_from_speed(columns["carrier_speed"], rec.fs)
+    as_absolute = Recording("r", rec.fs, {k: columns[k] for k in rec.channels}, speed_angle)
+    at_speed = config_at_speed(sequential, float(np.mean(columns["carrier_speed"])) / (2 * math.pi))
+    named, reason = identify_planet(as_absolute, at_speed, 10e-6, list(rec.channels))
+    assert named not in (None, 2), reason
+
+    true = diagnose(read_recording(path, angle_column="carrier_angle"), sequential, settings=settings)
+    assert true.planet == 2 and true.planet_reason.startswith("identified from the mesh phase")
+    for kw, source in [
+        ({"speed_column": "carrier_speed"}, "speed channel"),
+        ({"tacho_column": "tacho", "pulses_per_revolution": 3}, "3-pulse tacho"),
+        ({}, "tacholess"),
+    ]:
+        res = diagnose(read_recording(path, **kw), sequential, settings=settings)
+        assert res.location == "planet" and res.planet is None, (source, res.planet_reason)
+        withheld = f"planet not named: the carrier angle has no fixed zero ({source})"
+        assert res.planet_reason.startswith(withheld)
+    stated = replace(settings, planet1_angle_deg=-math.degrees(theta[i]))  # planet 1's angle at the start
+    res = diagnose(read_recording(path, speed_column="carrier_speed"), sequential, settings=stated)
+    assert res.planet == 2, res.planet_reason
+
+    sets = [a for k, v in SETS["19/17/56"].items() for a in ("--set", f"{k}={v}")]
+    code = main(["diagnose", str(path), "--preset", "paper", *sets, "--set", "gear_set.strict=false",
+                 "--speed-column", "carrier_speed"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 0 and "DEFECT on the planet" in out
+    assert "planet: — (planet not named: the carrier angle has no fixed zero (speed channel)" in out

@@ -40,8 +40,13 @@ def diagnose_cmd(
     speed_column: Annotated[str | None, typer.Option(help="carrier speed channel, rad/s")] = None,
     far: Annotated[float, typer.Option(help="false-alarm rate of the detection")] = 0.01,
     planet1_angle: Annotated[
-        float, typer.Option(help="recorded carrier angle (deg) at which planet 1 is at the reference")
-    ] = 0.0,
+        float | None,
+        typer.Option(
+            help="recorded carrier angle (deg) at which planet 1 is at the reference (default 0 for an "
+            "angle channel or a once-per-revolution tacho; a speed channel's or a multi-pulse tacho's "
+            "angle has no fixed zero: without it no planet is named)"
+        ),
+    ] = None,
     out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report")] = None,
     png: Annotated[Path | None, typer.Option(help="spectra with the fault families, PNG")] = None,
     as_json: JsonOpt = False,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
@@ -27,7 +28,6 @@ from epicycle.diagnosis.severity import config_at_speed, severity, simulated_rec
 from epicycle.diagnosis.speed import estimate_carrier_hz
 from epicycle.errors import DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
-from epicycle.io import Recording
 
 logger = logging.getLogger(__name__)
 
@@ -78,15 +78,14 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
 
 def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisResult:
     if full.carrier_angle is not None and settings.planet1_angle_deg:
-        angle = full.carrier_angle - math.radians(settings.planet1_angle_deg)
-        full = Recording(full.source, full.fs, full.channels, angle)
+        full = replace(full, carrier_angle=full.carrier_angle - math.radians(settings.planet1_angle_deg))
     currents = {k: v for k, v in full.channels.items() if k != "vibration"}
     if not currents:
         raise DataError(
             f"{full.source}: no current channel; defects are detected, located and sized from "
             "machine currents, and a 'vibration' channel only serves to name the planet"
         )
-    recording = Recording(full.source, full.fs, currents, full.carrier_angle)
+    recording = replace(full, channels=currents)  # the angle and its source kept
     check_channels(recording)
     carrier_hz, source, misfit = math.nan, "not estimated", misfits(recording, config, settings)
     if not misfit:
@@ -120,8 +119,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     detected = any(r > 1 for r in ratios.values())
     own = {loc: a.own_statistics[loc] / a.own_thresholds[loc] for loc in LOCATIONS}
     location = max(own, key=own.get) if detected else None
-    reason = (
-        planet_reason(config, full)
+    reason = (  # "not identified: ..." until a planet is named; "planet not named: ..." withholds it
+        planet_reason(config, full, settings.planet1_angle_deg)
         if location in ("planet", None)
         else f"not applicable: the defect is located on the {location}"
     )

@@ -25,18 +25,63 @@ def impact_phases(config) -> np.ndarray:
     return phases
 
 
-def planet_reason(config, recording) -> str:
+FIXED_ZERO = ("angle channel", "tacho")  # angle sources whose zero is the carrier's own
+
+
+def angle_zero_misfit(recording, planet1_angle_deg: float | None = None) -> str | None:
+    """Why the carrier angle of ``recording`` cannot name a planet, or None when it can.
+
+    A planet is named from where the defect's impacts fall against the carrier angle (or, with a
+    ring transducer, from when each planet passes it), so the angle's zero must be the carrier's:
+    an angle channel or a once-per-revolution tacho (``recording.angle_source``), planet 1 at the
+    angle ``planet1_angle_deg`` (0 when not stated). An angle integrated from a speed channel,
+    one from a tacho of several pulses per revolution, or the tacholess estimate (no angle in the
+    record) has an arbitrary zero: a planet named from it may be another. Stating
+    ``planet1_angle_deg`` fixes the zero of a recorded angle; nothing fixes the tacholess one.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from epicycle.io import Recording
+    >>> rec = Recording("r", 100.0, {"motor_current": np.ones(4)}, np.arange(4.0), "speed channel")
+    >>> angle_zero_misfit(rec)
+    'the carrier angle has no fixed zero (speed channel)'
+    >>> angle_zero_misfit(rec, planet1_angle_deg=30.0) is None
+    True
+    """
+    if recording.carrier_angle is None:
+        return "the carrier angle has no fixed zero (tacholess)"
+    if recording.angle_source in FIXED_ZERO or planet1_angle_deg is not None:
+        return None
+    return f"the carrier angle has no fixed zero ({recording.angle_source})"
+
+
+def _no_zero_text(zero: str, offsets: str) -> str:
+    return (
+        f"planet not named: {zero}; the planets differ only in where their impacts fall against the "
+        f"carrier angle ({offsets}), which needs a carrier angle whose zero is the carrier's: an angle "
+        "channel or a once-per-revolution tacho, or the recorded angle at which planet 1 stands at the "
+        "reference stated (planet1_angle_deg, --planet1-angle); a planet named from an arbitrary "
+        "zero may be another, so it does not name one"
+    )
+
+
+def planet_reason(config, recording, planet1_angle_deg: float | None = None) -> str:
     """Why the planet is or is not named (see docs/diagnosis.md).
 
     The currents see every planet through the same shafts; a tooth of planet n meets its meshes
     at the same phase of *its own* mesh cycles as planet 1's teeth do of theirs, so against planet
     1 its impacts are delayed by its mesh phase (:func:`impact_phases`). Planets whose meshes are
     in phase (equal spacing with N dividing Z_s and Z_r) cannot be told apart by the currents.
+    Either way the carrier angle must have a fixed zero (:func:`angle_zero_misfit`).
     """
     gs = config.gear_set
     if gs.n_planets == 1:
         return "the set has one planet"
+    zero = angle_zero_misfit(recording, planet1_angle_deg)
     if "vibration" in recording.channels and recording.carrier_angle is not None:
+        if zero:
+            return _no_zero_text(zero, "each planet passes the ring transducer at its own carrier angle")
         return (
             "not identified: a ring-mounted transducer hears each planet loudest as it passes; the "
             "signature did not single one out, so it does not name a planet"
@@ -50,12 +95,8 @@ def planet_reason(config, recording) -> str:
             "strikes at the same mesh phase and the currents cannot tell the planets apart"
         )
     offsets = f"mesh phases relative to planet 1: {sun} on the sun flank, {ring} on the ring flank"
-    if recording.carrier_angle is None:
-        return (
-            f"not identified: the planets' impacts differ only in their mesh phase ({offsets}); "
-            "resolving it needs a carrier angle (tacho, with its offset to planet 1: "
-            "planet1_angle_deg), which this record lacks, so it does not name a planet"
-        )
+    if zero:
+        return _no_zero_text(zero, offsets)
     return (
         f"not identified: the planets' impacts differ only in their mesh phase ({offsets}); "
         "the signature did not single one out, so it does not name a planet"

@@ -24,9 +24,14 @@ class DiagnosisSettings:
     severity_duration : float or None
         Model time per severity run, s; default ``max(40 / f_d lowest, 2)`` (40 periods of the
         lowest defect frequency).
-    planet1_angle_deg : float
+    planet1_angle_deg : float or None
         The recorded carrier angle (deg) at which planet 1 stands at the reference (ψ = 0) from
         which the planet positions and the transducer are measured: the tacho's zero offset.
+        None (not stated): 0 for an angle with the carrier's own zero (an angle channel, a
+        once-per-revolution tacho); an angle with an arbitrary zero (a speed channel, a tacho of
+        several pulses per revolution, the tacholess estimate) then names no planet. Stated, it
+        fixes the zero of any recorded angle (of a speed channel: the first sample's; of a
+        multi-pulse tacho: the first pulse's).
 
     Examples
     --------
@@ -42,7 +47,7 @@ class DiagnosisSettings:
     realizations: int = 200
     seed: int = 0
     severity_duration: float | None = None
-    planet1_angle_deg: float = 0.0
+    planet1_angle_deg: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as plain data."""

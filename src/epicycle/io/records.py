@@ -48,12 +48,18 @@ class Recording:
     channels : dict of str to ndarray
     carrier_angle : ndarray or None
         Carrier angle, rad (from an angle channel, or integrated from tacho pulses).
+    angle_source : str
+        What ``carrier_angle`` was made from: ``"angle channel"`` (the default: a recorded or
+        simulated angle) and ``"tacho"`` (once per revolution) have the carrier's own zero (up to
+        the offset to planet 1, ``planet1_angle_deg``); an ``"N-pulse tacho"`` (N > 1) or a
+        ``"speed channel"`` has an arbitrary zero (the first pulse, the first sample).
     """
 
     source: str
     fs: float
     channels: dict
     carrier_angle: np.ndarray | None = None
+    angle_source: str = "angle channel"
 
     @property
     def duration(self) -> float:
@@ -276,7 +282,7 @@ def read_recording(
             raise DataError(f"{path}: no time column {time_column!r} and no sample rate: give fs")
     if not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{path}: sample rate must be positive (got {fs})")
-    angle = None
+    angle, kind = None, "angle channel"
     if angle_column:
         angle = _carrier_angle(path, angle_column, cols[angle_column])
     elif tacho_column:
@@ -286,6 +292,7 @@ def read_recording(
         if edges.size < 3:
             raise DataError(f"{path}: channel {tacho_column!r}: fewer than 3 tacho pulses")
         k = np.arange(edges.size) * 2 * np.pi / pulses_per_revolution
+        kind = "tacho" if pulses_per_revolution == 1 else f"{pulses_per_revolution}-pulse tacho"
         angle = np.interp(np.arange(n_rows), edges, k, left=np.nan, right=np.nan)
         slope = (k[-1] - k[0]) / (edges[-1] - edges[0])
         head = np.isnan(angle) & (np.arange(n_rows) < edges[0])
@@ -304,5 +311,5 @@ def read_recording(
                 f"{path}: channel {speed_column!r}, row {int(slow[0]) + 1}: carrier speed "
                 f"{speed[slow[0]]:.6g} rad/s; the carrier must turn forwards (speed > 0)"
             )
-        angle = angle_from_speed(speed, float(fs))
-    return Recording(str(path), float(fs), data, angle)
+        angle, kind = angle_from_speed(speed, float(fs)), "speed channel"
+    return Recording(str(path), float(fs), data, angle, kind)
