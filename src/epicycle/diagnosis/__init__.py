@@ -42,11 +42,11 @@ Method (every step is a stated convention):
    does not tell a spall from a crack.
 
 :func:`diagnose` runs all six steps and returns a :class:`DiagnosisResult`; :func:`analyse` runs
-steps 1–4 on one record; :func:`detectability` is the ROC/AUC study of the current indicators
-(:class:`DetectabilityResult`).
+steps 1–4 on one record (a :class:`LineAnalysis`); :func:`detectability` is the ROC/AUC study of
+the current indicators (:class:`DetectabilityResult`).
 """
 
-from epicycle.diagnosis.analysis import analyse
+from epicycle.diagnosis.analysis import LineAnalysis, analyse
 from epicycle.diagnosis.core import diagnose
 from epicycle.diagnosis.detectability import DetectabilityResult, detectability
 from epicycle.diagnosis.result import DiagnosisResult
@@ -57,6 +57,7 @@ __all__ = [
     "DetectabilityResult",
     "DiagnosisResult",
     "DiagnosisSettings",
+    "LineAnalysis",
     "analyse",
     "detectability",
     "diagnose",
