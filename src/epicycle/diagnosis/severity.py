@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from epicycle.config import Crack, Spall
@@ -15,6 +16,7 @@ from epicycle.diagnosis.uncertainty import (
     SeverityEstimate,
     assess,
     crack_width_periods,
+    perturbations,
     static_mesh_deflection,
 )
 from epicycle.dynamics.machines import operating_point
@@ -189,7 +191,6 @@ def severity(
         / (static_mesh_deflection(at_speed, mesh) * crack_width_periods(at_speed, location, mesh))
     )
     crack = fitted("crack", lambda x: equivalent_crack(at_speed, location, x))
-    loss = fit_size(crack, measured, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
 
     # the analysis reads orders of the carrier: its frequencies × the carrier frequency are Hz
     period = 1 / (analysis.frequencies[DEFECT_FREQUENCY[location]] * frame.carrier_hz)
@@ -200,6 +201,14 @@ def severity(
         config = equivalent_spall(at_speed.with_overrides(overrides), location, depth)
         return model(config, span, SETTLING_PERIODS * period)
 
+    # two lanes: the crack fit's runs follow one another, the model-form runs are independent; the
+    # solver and the kernel release the GIL, so on two cores they run side by side
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        crack_fit = pool.submit(
+            fit_size, crack, measured, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS
+        )
+        varied = list(pool.map(perturbed, [{}] + [o for _, o, _ in perturbations(at_speed)]))
+        loss = crack_fit.result()
     return assess(
-        analysis, location, at_speed, depth, loss, runs, perturbed, settings.seed + 1, MAX_CRACK_LOSS
+        analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS
     )

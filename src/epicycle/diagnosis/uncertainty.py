@@ -28,7 +28,7 @@ size, also carries the shape spread (see :func:`assess`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -293,15 +293,16 @@ def assess(
     depth: float,
     loss: float | None,
     runs: dict[str, tuple[float, LineAnalysis]],
-    perturbed: Callable[[dict[str, Any]], LineAnalysis],
+    varied: Sequence[LineAnalysis],
     seed: int,
     ceiling: float,
 ) -> SeverityEstimate:
     """The intervals of a fitted equivalent spall ``depth`` (and crack ``loss``), and the TE area.
 
     ``runs`` holds the fits' last model runs (size, analysis) under "spall" and "crack";
-    ``perturbed(overrides)`` analyses the model with the fitted spall and ``overrides`` applied
-    (:func:`perturbations`; ``{}``: the nominal model the others are compared with). The depth's
+    ``varied`` the analyses of the model with the fitted spall, first as configured (the nominal
+    run the others are compared with), then with each of :func:`perturbations` applied, in that
+    order. The depth's
     interval combines the noise (:func:`noise_spread`) and the
     parameters (:func:`model_spread`, the depth ∝ √power) by :func:`widen`; the crack's loss gets the
     same relative interval (capped at ``ceiling``). The TE area comes from the family's *low lines*
@@ -318,12 +319,12 @@ def assess(
     at_d1 = _line_excess_of(a1, lines)
     model_lines = at_d1 * (depth / d1) ** 2
     noise, noise_low = noise_spread(analysis, location, model_lines, low, seed)
-    nominal = _line_excess_of(perturbed({}), lines)
+    nominal = _line_excess_of(varied[0], lines)
     base = (float(nominal.sum()), float(nominal[:, low].sum()))
     sens: dict[str, float] = {}
     spread_runs = []
-    for name, overrides, var in perturbations(config):
-        ex = _line_excess_of(perturbed(overrides), lines)
+    for (name, _, var), run in zip(perturbations(config), varied[1:], strict=True):
+        ex = _line_excess_of(run, lines)
         sens[name] = math.log(max(float(ex.sum()), 1e-300) / max(base[0], 1e-300))
         spread_runs.append((float(ex.sum()), float(ex[:, low].sum()), var))
     sd, sd_low = model_spread(base, spread_runs)
