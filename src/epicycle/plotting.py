@@ -7,6 +7,7 @@ keeps its own backend and no figure stays registered in pyplot's global state).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from matplotlib.figure import Figure
 
 from epicycle.errors import DataError
 from epicycle.io import atomic_write
-from epicycle.signal import amplitude_spectrum
+from epicycle.signal import MIN_SAMPLES, amplitude_spectrum
 
 
 def new_figure(width: float, height: float) -> Figure:
@@ -62,8 +63,11 @@ def channels_figure(
     """
     if kind not in ("time", "spectrum"):
         raise DataError(f"plot kind must be 'time' or 'spectrum' (got {kind!r})", parameter="kind")
-    if time.size < 2:
-        raise DataError("the window holds fewer than 2 samples")
+    if fmax is not None and not (math.isfinite(fmax) and fmax > 0):
+        raise DataError(f"fmax must be a positive frequency in Hz (got {fmax})", parameter="fmax")
+    need = MIN_SAMPLES if kind == "spectrum" else 2
+    if time.size < need:
+        raise DataError(f"the window holds {time.size} samples; a {kind} plot needs at least {need}")
     names: Sequence[str] = list(channels)
     fig = new_figure(9, 2.2 * len(names) + 0.6)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
@@ -74,7 +78,7 @@ def channels_figure(
         else:
             f, a = amplitude_spectrum(x, fs)
             ax.semilogy(f, np.maximum(a, 1e-300), lw=0.8)
-            if fmax:
+            if fmax is not None:
                 ax.set_xlim(0, fmax)
         ax.set_ylabel(name, fontsize=8)
         ax.grid(True, alpha=0.3)

@@ -6,6 +6,7 @@ geometry warnings print one line each (``warning: …``).
 
 from __future__ import annotations
 
+import functools
 import logging
 import sys
 import warnings
@@ -85,6 +86,10 @@ FLAGS = {
     "kind": "--kind",
     "speed_variations": "--speed-variation",
     "domain": "--domain",
+    "planet1_angle_deg": "--planet1-angle",
+    "false_alarm_rate": "--far",
+    "fmax": "--fmax",
+    "stop": "--stop",
 }
 
 
@@ -113,6 +118,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     err.print(f"warning: {escape(str(message))}")
 
 
+@functools.cache
+def command():
+    """The click command of the app, built once per process (typer builds it from the commands'
+    signatures on every call of ``app``: 70 ms, most of an in-process call that is refused)."""
+    return typer.main.get_command(app)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0, 1 for a failure during computation, 2 for bad
     input, 130 when interrupted). Warnings and library log messages print one line each; the
@@ -130,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():  # restores showwarning and the filters on exit
             warnings.showwarning = _show_warning
             warnings.simplefilter("default", GeometryWarning)  # each distinct warning once per run
-            app(args=argv, standalone_mode=False, prog_name="epicycle")
+            command()(args=argv, standalone_mode=False, prog_name="epicycle")
     except SolverError as e:
         err.print(escape(error_line(e)))
         return 1

@@ -30,7 +30,7 @@ def load(config: Path | None, preset: str | None, overrides: list[str] | None):
         raise ConfigError("give a configuration file or --preset, not both")
     if config is not None:
         return load_config(config, sets)
-    return load_preset(preset or "paper", sets)
+    return load_preset("paper" if preset is None else preset, sets)  # --preset '' is no preset name
 
 
 def fmt(x: float | None, digits: int = 5) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -54,6 +55,7 @@ def diagnose_cmd(
 
     if not 0 < far < 0.5:
         raise ConfigError(f"--far must lie in (0, 0.5) (got {far})")
+    settings = DiagnosisSettings(false_alarm_rate=far, planet1_angle_deg=planet1_angle)
     if config is None and preset is None:
         raise ConfigError("diagnose needs the gearbox's configuration: give --config FILE or --preset NAME")
     cfg = load(config, preset, set_)
@@ -70,7 +72,6 @@ def diagnose_cmd(
     )
     rec = read_recording(signal_file, **kw)
     base = read_recording(baseline, **kw) if baseline is not None else None
-    settings = DiagnosisSettings(false_alarm_rate=far, planet1_angle_deg=planet1_angle)
     res = diagnose(rec, cfg, baseline=base, settings=settings)
     if res.status == "not applicable":
         name = cfg.name or str(config or preset)
@@ -145,6 +146,10 @@ def study_detectability(
         snrs = tuple(float(x) for x in snr.split(","))
     except ValueError:
         raise ConfigError(f"--snr {snr!r}: expected numbers in dB, e.g. 10,20,30") from None
+    if not all(map(math.isfinite, snrs)):
+        raise ConfigError(f"--snr {snr!r}: SNRs must be finite numbers of dB (the study adds noise)")
+    if seed < 0:
+        raise ConfigError(f"--seed must be ≥ 0 (got {seed})")
     kinds = tuple(t.strip() for t in types.split(",") if t.strip())
     bad = [k for k in kinds if k not in TYPES]
     if bad or not kinds:

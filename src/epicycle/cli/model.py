@@ -241,11 +241,16 @@ def modes_cmd(
     writable(out_path)
     if campbell and not speed_range:
         raise ConfigError("--campbell needs --speed-range A:B (rpm of the input member)")
+    if speed_range and not campbell:
+        raise ConfigError(f"--speed-range {speed_range!r} is the range of the resonance map: add --campbell")
+    if harmonics < 1:
+        raise ConfigError(f"--harmonics must be ≥ 1 (got {harmonics})")
+    rpm = _speed_range(speed_range) if campbell else None  # checked before the modes are computed
     res = modes(cfg)
     data = res.as_dict()
     camp = None
-    if campbell:
-        camp = res.campbell(_speed_range(speed_range), harmonics)
+    if rpm is not None:
+        camp = res.campbell(rpm, harmonics)
         data["campbell"] = camp.as_dict()
     if out_path is not None:
         save_figure(camp.plot() if camp is not None else res.plot(), out_path)

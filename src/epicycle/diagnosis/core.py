@@ -10,7 +10,7 @@ import numpy as np
 
 from epicycle.diagnosis.analysis import analyse, check_length
 from epicycle.diagnosis.angle import carrier_angle, to_angle_domain
-from epicycle.diagnosis.applicability import check_channels, misfits
+from epicycle.diagnosis.applicability import SPEED_RANGE, check_channels, misfits
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
 from epicycle.diagnosis.planets import (
     MIN_PLANET_TURNS,
@@ -25,6 +25,7 @@ from epicycle.diagnosis.result import DiagnosisResult
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.severity import config_at_speed, severity, simulated_recording
 from epicycle.diagnosis.speed import estimate_carrier_hz
+from epicycle.dynamics.nominal import report
 from epicycle.errors import DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
 from epicycle.io import Recording
@@ -90,6 +91,9 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     check_channels(recording)
     carrier_hz, source, misfit = math.nan, "not estimated", misfits(recording, config, settings)
     if not misfit:
+        nominal = report(config).frequencies_hz.get("carrier")
+        if nominal is not None and nominal > 0:  # too short even at the fastest plausible speed
+            check_length(recording, config, (1 + SPEED_RANGE) * nominal)
         carrier_hz, source = estimate_carrier_hz(recording, config)
         misfit = misfits(recording, config, settings, carrier_hz, source)
     if misfit:

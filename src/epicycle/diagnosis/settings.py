@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
+
+from epicycle.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,14 @@ class DiagnosisSettings:
     seed: int = 0
     severity_duration: float | None = None
     planet1_angle_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0 < self.false_alarm_rate < 0.5:
+            message = f"false_alarm_rate must lie in (0, 0.5) (got {self.false_alarm_rate})"
+            raise ConfigError(message, parameter="false_alarm_rate")
+        if not math.isfinite(self.planet1_angle_deg):
+            message = f"planet1_angle_deg must be a finite angle in degrees (got {self.planet1_angle_deg})"
+            raise ConfigError(message, parameter="planet1_angle_deg")
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as plain data."""

@@ -10,6 +10,7 @@ provenance. Everything it holds is read-only.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -155,6 +156,9 @@ class SimulationResult(Result):
         from epicycle.plotting import channels_figure
 
         names = channels or ["sun_speed", "motor_current", "generator_current"]
+        for name, value in (("start", start), ("stop", stop)):
+            if value is not None and not math.isfinite(value):
+                raise DataError(f"{name} must be a finite time in s (got {value})", parameter=name)
         mask = self.window(start, stop)
         if mask.sum() < 2:
             raise DataError(f"the window [{start}, {stop}) s holds fewer than 2 samples")

@@ -95,6 +95,8 @@ def read_table_with_metadata(path: str | Path) -> tuple[dict[str, np.ndarray], s
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: file not found")
+    if path.is_dir():  # pyarrow would read a folder as a (partitioned) dataset
+        raise DataError(f"{path}: is a folder, not a result file")
     suffix = path.suffix.lower()
     try:
         if suffix == ".parquet":

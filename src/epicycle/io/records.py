@@ -3,6 +3,7 @@ channel selection, sample rate, carrier angle (angle, tacho or speed channel), c
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,6 +68,8 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
     """Every column of a CSV, Parquet, MAT or TDMS file, or of a simulation saved as JSON, as raw
     arrays (not yet validated)."""
     suffix = path.suffix.lower()
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder, not a data file")
     try:
         if suffix in (".csv", ".txt", ".parquet"):
             if suffix != ".parquet":
@@ -103,24 +106,38 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
                 ) from None
             return {k: np.atleast_1d(np.asarray(v)) for k, v in data.items() if not k.startswith("__")}
         if suffix == ".tdms":
-            from nptdms import TdmsFile
-
-            out = {}
-            with TdmsFile.open(path) as tdms:
-                for group in tdms.groups():
-                    for ch in group.channels():
-                        arr = ch[:]
-                        out[f"{group.name}/{ch.name}"] = arr
-                        out.setdefault(ch.name, arr)
-                        inc = ch.properties.get("wf_increment")
-                        if inc:
-                            out.setdefault("__wf_increment__", np.array([float(inc)]))
-            return out
+            return _tdms_columns(path)
     except DataError:
         raise
     except Exception as err:
         raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
     raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat, .tdms or .json)")
+
+
+def _tdms_columns(path: Path) -> dict[str, np.ndarray]:
+    """Every channel of a TDMS file as ``group/channel`` and ``channel``, with the waveform
+    increment; npTDMS's own warnings about a damaged file stay off stderr (the error says it)."""
+    from nptdms import TdmsFile
+    from nptdms.log import log_manager
+
+    out: dict[str, np.ndarray] = {}
+    level = log_manager.log_level
+    log_manager.set_level(logging.ERROR)
+    try:
+        with TdmsFile.open(path) as tdms:
+            for group in tdms.groups():
+                for ch in group.channels():
+                    arr = ch[:]
+                    out[f"{group.name}/{ch.name}"] = arr
+                    out.setdefault(ch.name, arr)
+                    inc = ch.properties.get("wf_increment")
+                    if inc:
+                        out.setdefault("__wf_increment__", np.array([float(inc)]))
+    finally:
+        log_manager.set_level(level)
+    if not out:
+        raise DataError(f"{path}: holds no TDMS channel (not a TDMS file, or a damaged one)")
+    return out
 
 
 def _numeric(path: Path, name: str, raw: np.ndarray, kind: str = "channel") -> np.ndarray:
@@ -249,6 +266,8 @@ def read_recording(
         sample rate, channels of different lengths — naming the file, channel and row.
     """
     path = Path(path)
+    if fs is not None and not (math.isfinite(fs) and fs > 0):
+        raise DataError(f"sample rate must be a positive number of Hz (got {fs})", parameter="fs")
     if not path.exists():
         raise DataError(f"{path}: file not found")
     cols = _columns_from_file(path)

@@ -25,7 +25,7 @@ from epicycle.config import Config, config_from_toml, load_preset
 from epicycle.dynamics.model import build_model
 from epicycle.dynamics.result import EnergyLedger, SimulationResult
 from epicycle.dynamics.simulation import simulate
-from epicycle.errors import DataError, GeometryWarning
+from epicycle.errors import ConfigError, DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
 from epicycle.io import atomic_write
 from epicycle.plotting import save_figure
@@ -313,8 +313,27 @@ def reproduce_paper(
         return _reproduce(fs, overrides, progress or (lambda label: None))
 
 
+RATE_MARGIN = 2.5  # fs ≥ 2.5 × the highest tone the report reads (as the diagnosis's rate check)
+
+
+def check_rate(fs: float, configs) -> None:
+    """Raise :class:`ConfigError` unless ``fs`` covers the highest tone the report reads: harmonic
+    ``N_TONES`` of the mesh frequency of each of ``configs``, or of the 50 Hz fundamental of the
+    other THD conventions (above Nyquist a THD would silently omit it)."""
+    if not (math.isfinite(fs) and fs > 0):
+        raise ConfigError(f"fs must be a positive sample rate in Hz (got {fs})", parameter="fs")
+    top = N_TONES * max([50.0, *(build_model(c).mesh_frequency_nominal for c in configs)])
+    if fs < RATE_MARGIN * top:
+        raise ConfigError(
+            f"fs = {fs:g} Hz is too low: the report reads tones up to {top:.4g} Hz (harmonic "
+            f"{N_TONES} of the mesh frequency or of 50 Hz) and needs fs ≥ {RATE_MARGIN * top:.4g} Hz",
+            parameter="fs",
+        )
+
+
 def _reproduce(fs: float, overrides, progress: Callable[[str], None]) -> PaperReproduction:
     base = {name: load_preset(name, overrides) for name in TABLE_RUNS}
+    check_rate(fs, base.values())
     table_runs = {}
     for mode, (duration, _) in TABLE_RUNS.items():
         for case in (1, 2):
