@@ -56,7 +56,7 @@ class DiagnosisSettings:
         if not 0 < self.false_alarm_rate < 0.5:
             message = f"false_alarm_rate must lie in (0, 0.5) (got {self.false_alarm_rate})"
             raise ConfigError(message, parameter="false_alarm_rate")
-        if not math.isfinite(self.planet1_angle_deg):
+        if self.planet1_angle_deg is not None and not math.isfinite(self.planet1_angle_deg):
             message = f"planet1_angle_deg must be a finite angle in degrees (got {self.planet1_angle_deg})"
             raise ConfigError(message, parameter="planet1_angle_deg")
 
