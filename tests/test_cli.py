@@ -43,7 +43,7 @@ def test_config_show_loads_back(capsys, tmp_path):
         (("simulate", "--preset", "paper", "--duration", "0.05", "--fs", "1000", "--start", "5"), "--start"),
         (("simulate", "--preset", "paper", "--duration", "0.05", "--out", "/no-such-dir/r.parquet"), "exist"),
         (("modes", "-p", "nrel-5mw", "--campbell", "--speed-range", "0:60", "--harmonics", "0"), "--harm"),
-        (("study", "detectability", "--out", "/etc/passwd/x"), "not a writable folder"),
+        (("study", "detectability", "--out", "/etc/passwd/x"), "is a file, not a folder"),
         (("reproduce", "paper", "--out", "/etc/passwd"), "not a folder"),
     ],
 )

@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from epicycle.errors import DataError
-from epicycle.io import atomic_write
+from epicycle.io import FIGURE_FORMATS, atomic_write
 from epicycle.signal import amplitude_spectrum
 
 
@@ -24,8 +24,20 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` as PNG to ``path``, atomically; returns the path."""
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+    """Write ``fig`` to ``path``, atomically, in the format its extension names (``.png``,
+    ``.svg``, ``.pdf``, ``.jpg``); returns the path.
+
+    Raises
+    ------
+    DataError
+        For any other extension (before anything is rendered), or a file that cannot be written.
+    """
+    path = Path(path)
+    fmt = FIGURE_FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        what = f"cannot write a figure as {path.suffix!r}" if path.suffix else "no extension names the format"
+        raise DataError(f"{path}: {what} (use {', '.join(FIGURE_FORMATS)})")
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt))
 
 
 def channels_figure(
@@ -64,6 +76,10 @@ def channels_figure(
         raise DataError(f"plot kind must be 'time' or 'spectrum' (got {kind!r})", parameter="kind")
     if time.size < 2:
         raise DataError("the window holds fewer than 2 samples")
+    if kind == "spectrum" and time.size < 8:
+        raise DataError(f"a spectrum needs at least 8 samples (the window holds {time.size})")
+    if fmax is not None and not (np.isfinite(fmax) and fmax > 0):
+        raise DataError(f"fmax must be a frequency > 0 Hz (got {fmax})", parameter="fmax")
     names: Sequence[str] = list(channels)
     fig = new_figure(9, 2.2 * len(names) + 0.6)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)

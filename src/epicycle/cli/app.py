@@ -11,7 +11,6 @@ import sys
 import warnings
 
 import typer
-from rich.markup import escape
 
 from epicycle.cli import diagnosis, fleet, model, reproduce
 from epicycle.cli.common import err
@@ -85,6 +84,9 @@ FLAGS = {
     "kind": "--kind",
     "speed_variations": "--speed-variation",
     "domain": "--domain",
+    "stop": "--stop",
+    "fmax": "--fmax",
+    "snrs": "--snr",
 }
 
 
@@ -103,14 +105,14 @@ def error_line(e: EpicycleError) -> str:
 
 
 class _StderrHandler(logging.Handler):
-    """Library log records as one line each on stderr (``warning: …``), markup escaped."""
+    """Library log records as one line each on stderr (``warning: …``), printed as given."""
 
     def emit(self, record: logging.LogRecord) -> None:
-        err.print(f"{record.levelname.lower()}: {escape(record.getMessage())}")
+        err.print(f"{record.levelname.lower()}: {record.getMessage()}")
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    err.print(f"warning: {escape(str(message))}")
+    err.print(f"warning: {message}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -132,14 +134,14 @@ def main(argv: list[str] | None = None) -> int:
             warnings.simplefilter("default", GeometryWarning)  # each distinct warning once per run
             app(args=argv, standalone_mode=False, prog_name="epicycle")
     except SolverError as e:
-        err.print(escape(error_line(e)))
+        err.print(error_line(e))
         return 1
     except EpicycleError as e:
-        err.print(escape(error_line(e)))
+        err.print(error_line(e))
         return 2
     except OSError as e:  # an output the checks before the computation could not foresee
         where = e.filename or "output"
-        err.print(f"error: {escape(str(where))}: {escape(e.strerror or str(e))}")
+        err.print(f"error: {where}: {e.strerror or e}")
         return 2
     except Exit as e:
         return e.exit_code
@@ -147,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
         if type(e).__name__ == "NoArgsIsHelpError":
             e.show()  # prints the help text
             return 0
-        err.print(f"error: {escape(e.format_message())}")
+        err.print(f"error: {e.format_message()}")
         return getattr(e, "exit_code", 2) or 2
     except (Abort, KeyboardInterrupt):
         err.print("error: interrupted")

@@ -1,9 +1,13 @@
-"""What every command shares: the consoles, option types, loading a configuration, number
-formatting and progress bars."""
+"""What every command shares: the consoles, option types, loading a configuration, checking
+output paths and numeric options, number formatting and progress bars.
+
+The consoles print text as given (``markup=False``): a file name, preset, column or message that
+contains ``[bold]`` or ``[/]`` is printed literally, wherever it is printed, without escaping.
+"""
 
 from __future__ import annotations
 
-import os
+import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -12,8 +16,8 @@ import typer
 from rich.console import Console
 
 # tables keep their width when the output is a pipe or a file
-out = Console(highlight=False, soft_wrap=True, width=None if sys.stdout.isatty() else 160)
-err = Console(stderr=True, highlight=False, soft_wrap=True)
+out = Console(markup=False, highlight=False, soft_wrap=True, width=None if sys.stdout.isatty() else 160)
+err = Console(stderr=True, markup=False, highlight=False, soft_wrap=True)
 
 ConfigArg = Annotated[Path | None, typer.Argument(help="configuration TOML file", show_default=False)]
 PresetOpt = Annotated[str | None, typer.Option("--preset", "-p", help="bundled preset name")]
@@ -30,7 +34,7 @@ def load(config: Path | None, preset: str | None, overrides: list[str] | None):
         raise ConfigError("give a configuration file or --preset, not both")
     if config is not None:
         return load_config(config, sets)
-    return load_preset(preset or "paper", sets)
+    return load_preset("paper" if preset is None else preset, sets)  # --preset '' is no preset
 
 
 def fmt(x: float | None, digits: int = 5) -> str:
@@ -107,25 +111,36 @@ def fleet_progress(enabled: bool, total: int):
 
 
 
-def writable(*paths: Path | None) -> None:
-    """Check before computing that each output file given can be written (one-line error if not)."""
+def output_file(path: Path | None, option: str, suffixes) -> None:
+    """Check before computing that the file ``path`` given to ``option`` can be written, in a
+    format its extension names (one of ``suffixes``); the one-line error names the option."""
+    from epicycle.errors import DataError
     from epicycle.io import check_writable
 
-    for path in paths:
-        if path is not None:
-            check_writable(path)
+    if path is not None:
+        try:
+            check_writable(path, tuple(suffixes))
+        except DataError as e:
+            raise DataError(f"{option} {e}") from None
 
 
-def writable_folder(folder: Path | None) -> None:
-    """Check before computing that an output folder can be created or written into."""
+def output_folder(path: Path | None, option: str = "--out") -> None:
+    """Check before computing that the folder ``path`` given to ``option`` can be created or
+    written into; the one-line error names the option."""
     from epicycle.errors import DataError
+    from epicycle.io import check_writable_folder
 
-    if folder is None:
-        return
-    if folder.exists() and not folder.is_dir():
-        raise DataError(f"{folder}: exists and is not a folder")
-    existing = folder
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-        raise DataError(f"{folder}: cannot be written ({existing} is not a writable folder)")
+    if path is not None:
+        try:
+            check_writable_folder(path)
+        except DataError as e:
+            raise DataError(f"{option} {e}") from None
+
+
+def positive(value: float | None, option: str, unit: str = "", zero: bool = False) -> None:
+    """Refuse a numeric option that is NaN, infinite, negative or (unless ``zero``) zero."""
+    from epicycle.errors import ConfigError
+
+    if value is not None and not (math.isfinite(value) and (value >= 0 if zero else value > 0)):
+        bound = "≥ 0" if zero else "> 0"
+        raise ConfigError(f"{option} must be a finite number {bound}{unit} (got {value})")

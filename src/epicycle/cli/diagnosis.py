@@ -16,9 +16,13 @@ from epicycle.cli.common import (
     fmt,
     load,
     out,
-    writable,
-    writable_folder,
+    output_file,
+    output_folder,
+    positive,
 )
+
+#: What a Markdown report may be called.
+REPORT_SUFFIXES = (".md", ".markdown", ".txt")
 
 
 # ---------------------------------------------------------------------------- diagnose
@@ -42,22 +46,25 @@ def diagnose_cmd(
     planet1_angle: Annotated[
         float, typer.Option(help="recorded carrier angle (deg) at which planet 1 is at the reference")
     ] = 0.0,
-    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report")] = None,
-    png: Annotated[Path | None, typer.Option(help="spectra with the fault families, PNG")] = None,
+    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report (.md)")] = None,
+    png: Annotated[
+        Path | None, typer.Option(help="spectra with the fault families: .png, .svg, .pdf or .jpg")
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Detect, locate and size a gear defect from machine currents."""
     from epicycle.diagnosis import DiagnosisSettings, diagnose
     from epicycle.errors import ConfigError, DataError
-    from epicycle.io import atomic_write, read_recording
+    from epicycle.io import FIGURE_FORMATS, atomic_write, read_recording
     from epicycle.plotting import save_figure
 
+    output_file(out_path, "--out", REPORT_SUFFIXES)
+    output_file(png, "--png", FIGURE_FORMATS)
     if not 0 < far < 0.5:
         raise ConfigError(f"--far must lie in (0, 0.5) (got {far})")
     if config is None and preset is None:
         raise ConfigError("diagnose needs the gearbox's configuration: give --config FILE or --preset NAME")
     cfg = load(config, preset, set_)
-    writable(out_path, png)
     names = [c.strip() for c in channels.split(",") if c.strip()] or None
     kw = dict(
         channels=names,
@@ -137,14 +144,15 @@ def study_detectability(
 ) -> None:
     """ROC/AUC of the current indicators against defect size, SNR and speed variation, and
     detection limits."""
-    from epicycle.diagnosis.detectability import TYPES, check_axes, detectability
+    from epicycle.diagnosis.detectability import TYPES, check_axes, check_snrs, detectability
     from epicycle.diagnosis.lines import LOCATIONS
     from epicycle.errors import ConfigError
 
+    output_folder(out_dir)
     try:
-        snrs = tuple(float(x) for x in snr.split(","))
-    except ValueError:
-        raise ConfigError(f"--snr {snr!r}: expected numbers in dB, e.g. 10,20,30") from None
+        snrs = check_snrs(tuple(float(x) for x in snr.split(",")))
+    except ValueError:  # not numbers, or (ConfigError) not distinct finite ones
+        raise ConfigError(f"--snr {snr!r}: expected distinct finite numbers in dB, e.g. 10,20,30") from None
     kinds = tuple(t.strip() for t in types.split(",") if t.strip())
     bad = [k for k in kinds if k not in TYPES]
     if bad or not kinds:
@@ -165,10 +173,10 @@ def study_detectability(
     check_axes(variations, domain)
     if realizations < 10 or sizes < 2:
         raise ConfigError("--realizations must be ≥ 10 and --sizes ≥ 2")
-    if duration is not None and not duration > 0:
-        raise ConfigError(f"--duration must be > 0 s (got {duration})")
+    positive(duration, "--duration", " s")
+    if seed < 0:
+        raise ConfigError(f"--seed must be ≥ 0 (got {seed})")
     load(None, preset, None)  # validates the preset name with the usual message
-    writable_folder(out_dir)
     res = detectability(
         preset,
         snrs,

@@ -19,6 +19,8 @@ from epicycle.cli.common import (
     err,
     fleet_progress,
     out,
+    output_file,
+    output_folder,
 )
 
 
@@ -62,6 +64,7 @@ def sweep_run(
     """Run or resume a sweep (also: epicycle sweep SPEC.toml --out DIR)."""
     from epicycle.fleet import cases, load_spec, sweep
 
+    output_folder(out_dir)
     options = _options(workers, scheduler=scheduler, retry_failed=retry_failed)
     sp, base = load_spec(spec)  # fails before any case starts
     cb, close = fleet_progress(not as_json and err.is_terminal, len(cases(sp, base)))
@@ -98,7 +101,9 @@ def sweep_collect(
 ) -> None:
     """Gather the finished rows into one table."""
     from epicycle.fleet import collect
+    from epicycle.io import TABLE_SUFFIXES
 
+    output_file(table, "--out", TABLE_SUFFIXES)
     out.print(f"wrote {collect(out_dir, table)}")
 
 
@@ -107,13 +112,17 @@ def sweep_plot(
     x: Annotated[str, typer.Option(help="swept field on the x axis")],
     y: Annotated[str, typer.Option(help="output column, e.g. out.generator_current.rms")],
     by: Annotated[str | None, typer.Option(help="swept field: one line per value")] = None,
-    png: Annotated[Path, typer.Option("--out", "-o", help="PNG file")] = Path("sweep.png"),
+    png: Annotated[
+        Path, typer.Option("--out", "-o", help="figure file: .png, .svg, .pdf or .jpg")
+    ] = Path("sweep.png"),
 ) -> None:
     """An indicator against a swept parameter, one line per value of another axis."""
     from epicycle.errors import DataError
     from epicycle.fleet import plot_sweep
+    from epicycle.io import FIGURE_FORMATS
     from epicycle.plotting import save_figure
 
+    output_file(png, "--out", FIGURE_FORMATS)
     try:
         fig = plot_sweep(out_dir, x, y, by)
     except DataError as e:  # "x = 'name': ..." names the parameter: name the flag
@@ -137,6 +146,7 @@ def fleet_diagnose_cmd(
     """Diagnose many measured records on the cluster, resumably."""
     from epicycle.fleet import fleet_diagnose
 
+    output_folder(out_dir)
     options = _options(workers, scheduler=scheduler, retry_failed=retry_failed)
     summary = fleet_diagnose(manifest, out_dir, options)
     print_fleet_summary(summary, f"fleet {manifest}")

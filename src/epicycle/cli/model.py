@@ -20,8 +20,9 @@ from epicycle.cli.common import (
     fmt,
     load,
     out,
+    output_file,
+    positive,
     progress_callback,
-    writable,
 )
 from epicycle.results import dumps
 
@@ -115,13 +116,14 @@ def simulate(
     """Simulate and summarise; optionally save all channels."""
     from epicycle.dynamics.simulation import simulate as run
     from epicycle.errors import ConfigError
+    from epicycle.io import TABLE_SUFFIXES
 
-    cfg = load(config, preset, set_)
-    if out_path is not None and out_path.suffix.lower() not in (".parquet", ".csv", ".json"):
-        raise ConfigError(f"--out {out_path}: use a .parquet, .csv or .json file name")
-    writable(out_path)
+    output_file(out_path, "--out", (*TABLE_SUFFIXES, ".json"))
+    positive(duration, "--duration", " s")
+    positive(fs, "--fs", " Hz")
     if start is not None and not 0 <= start < duration:
         raise ConfigError(f"--start {start}: the window must start in [0, {duration:g}) s (--duration)")
+    cfg = load(config, preset, set_)
     cb, close = progress_callback(not as_json and err.is_terminal)
     try:
         res = run(cfg, duration, fs, progress=cb)
@@ -184,7 +186,9 @@ def plot(
     channels: Annotated[str, typer.Option(help="comma-separated channel names")] = (
         "sun_speed,motor_current,generator_current"
     ),
-    out_path: Annotated[Path, typer.Option("--out", "-o", help="PNG file")] = Path("plot.png"),
+    out_path: Annotated[
+        Path, typer.Option("--out", "-o", help="figure file: .png, .svg, .pdf or .jpg")
+    ] = Path("plot.png"),
     kind: Annotated[str, typer.Option(help="time or spectrum")] = "time",
     start: Annotated[float | None, typer.Option(help="window start, s")] = None,
     stop: Annotated[float | None, typer.Option(help="window end, s")] = None,
@@ -193,16 +197,26 @@ def plot(
     """Plot time traces or spectra of a saved simulation."""
     from epicycle.dynamics.result import SimulationResult
     from epicycle.errors import DataError
+    from epicycle.io import FIGURE_FORMATS
 
-    writable(out_path)
-    res = SimulationResult.load(run_file)
+    output_file(out_path, "--out", FIGURE_FORMATS)
+    positive(fmax, "--fmax", " Hz")
+    if kind not in ("time", "spectrum"):
+        raise DataError(f"--kind must be time or spectrum (got {kind!r})")
     names = [c.strip() for c in channels.split(",") if c.strip()]
+    if not names:
+        raise DataError(f"--channels {channels!r}: name at least one channel")
+    res = SimulationResult.load(run_file)
     missing = [c for c in names if c not in res.channels]
     if missing:
         raise DataError(f"{run_file}: no channel {missing[0]!r}")
     from epicycle.plotting import save_figure
 
-    save_figure(res.plot(names, kind=kind, start=start, stop=stop, fmax=fmax), out_path)
+    try:
+        fig = res.plot(names, kind=kind, start=start, stop=stop, fmax=fmax)
+    except DataError as e:  # a window the record does not hold: name the record
+        raise DataError(f"{run_file}: {e}", parameter=e.parameter) from None
+    save_figure(fig, out_path)
     out.print(f"wrote {out_path}")
 
 
@@ -228,17 +242,19 @@ def modes_cmd(
     harmonics: Annotated[int, typer.Option(help="mesh harmonics in the resonance map")] = 6,
     sensitivity: Annotated[bool, typer.Option("--sensitivity", help="df/dp of every mode")] = False,
     out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="PNG: Campbell diagram, or mode shapes")
+        Path | None,
+        typer.Option("--out", "-o", help="figure (.png, .svg, .pdf, .jpg): Campbell diagram, or mode shapes"),
     ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Natural frequencies and modes (linearised, mean mesh stiffness); resonance map; sensitivities."""
     from epicycle.dynamics.modal import modes
     from epicycle.errors import ConfigError
+    from epicycle.io import FIGURE_FORMATS
     from epicycle.plotting import save_figure
 
+    output_file(out_path, "--out", FIGURE_FORMATS)
     cfg = load(config, preset, set_)
-    writable(out_path)
     if campbell and not speed_range:
         raise ConfigError("--campbell needs --speed-range A:B (rpm of the input member)")
     res = modes(cfg)

@@ -16,7 +16,7 @@ from epicycle.cli.common import (
     err,
     fmt,
     out,
-    writable_folder,
+    output_folder,
 )
 from epicycle.results import dumps
 
@@ -55,8 +55,8 @@ def reproduce_paper_cmd(
     from epicycle.config import parse_override
     from epicycle.reproduction.paper import reproduce_paper
 
+    output_folder(out_dir)
     sets = dict(parse_override(s) for s in set_ or [])
-    writable_folder(out_dir)
     t0 = time.perf_counter()
     status = None if as_json or not err.is_terminal else err.status("running the paper's cases")
     if status:

@@ -357,6 +357,23 @@ def check_axes(speed_variations: tuple[float, ...], domain: str) -> tuple[float,
     return variations
 
 
+def check_snrs(snrs: tuple[float, ...]) -> tuple[float, ...]:
+    """The signal-to-noise ratios (dB) as floats, checked: at least one, finite and distinct.
+
+    Raises
+    ------
+    ConfigError
+        Naming the parameter ``snrs``.
+    """
+    try:
+        values = tuple(float(s) for s in snrs)
+    except (TypeError, ValueError):
+        values = ()
+    if not values or not all(map(math.isfinite, values)) or len(set(values)) < len(values):
+        raise ConfigError(f"SNRs must be distinct finite numbers in dB (got {list(snrs)})", parameter="snrs")
+    return values
+
+
 def detectability(
     preset: str = "paper",
     snrs: tuple[float, ...] = (10.0, 20.0, 30.0),
@@ -382,6 +399,9 @@ def detectability(
     from epicycle.gears.kinematics import fault_frequencies
 
     variations = check_axes(speed_variations, domain)
+    snrs = check_snrs(snrs)
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"duration must be a number of seconds > 0 (got {duration})", parameter="duration")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GeometryWarning)
         cfg = load_preset(preset, {"solver.initial_state": "operating_point"})
@@ -392,7 +412,6 @@ def detectability(
     duration = duration or max(20 / min(ff[k] for k in DEFECT_FREQUENCY.values()), 4.0)
     f_max = (settings.mesh_harmonics + 0.6) * ff["mesh"]
     study = _Study(cfg, duration, max(8 * f_max, 400.0), f_max, realizations, np.random.default_rng(seed))
-    snrs = tuple(float(s) for s in snrs)
     grid = {
         "snrs": snrs,
         "sizes": {kind: list(np.geomspace(*TYPES[kind][1], n_sizes)) for kind in types},

@@ -10,6 +10,7 @@ provenance. Everything it holds is read-only.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -155,9 +156,19 @@ class SimulationResult(Result):
         from epicycle.plotting import channels_figure
 
         names = channels or ["sun_speed", "motor_current", "generator_current"]
+        for name, value in (("start", start), ("stop", stop)):
+            if value is not None and not (math.isfinite(value) and value >= 0):
+                raise DataError(f"{name} must be a time ≥ 0 s (got {value})", parameter=name)
+        if start is not None and stop is not None and not start < stop:
+            message = f"the window must end after it starts (got [{start}, {stop}) s)"
+            raise DataError(message, parameter="stop")
         mask = self.window(start, stop)
         if mask.sum() < 2:
-            raise DataError(f"the window [{start}, {stop}) s holds fewer than 2 samples")
+            raise DataError(
+                f"the window [{start}, {stop}) s holds {mask.sum()} of the run's samples (0 to "
+                f"{self.time[-1]:.6g} s); at least 2 are needed",
+                parameter="start" if start is not None else "stop" if stop is not None else None,
+            )
         title = self.config.name or "simulation"
         if self.config.model.paper_literal:
             title += " — paper_literal (not physically consistent)"

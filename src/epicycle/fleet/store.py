@@ -174,9 +174,13 @@ def collect_table(out_dir: str | Path):
 
 
 def collect(out_dir: str | Path, path: str | Path) -> Path:
-    """Write the finished rows to one Parquet (or, for a ``.csv`` path, CSV) table, atomically."""
-    frame = collect_table(out_dir)
+    """Write the finished rows to one ``.parquet`` or ``.csv`` table, atomically (any other
+    extension is refused before anything is read)."""
     path = Path(path)
+    if path.suffix.lower() not in (".parquet", ".csv"):
+        got = path.suffix or "no extension"
+        raise DataError(f"{path}: a table is written as .parquet or .csv (got {got!r})")
+    frame = collect_table(out_dir)
     if path.suffix.lower() == ".csv":
         return atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False))
     return atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False))

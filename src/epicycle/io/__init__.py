@@ -8,8 +8,11 @@ tables with metadata), :mod:`.records` (measured records), :mod:`.inputs` (a mod
 """
 
 from epicycle.io.files import (
+    FIGURE_FORMATS,
+    TABLE_SUFFIXES,
     atomic_write,
     check_writable,
+    check_writable_folder,
     read_table_with_metadata,
     write_table_with_metadata,
 )
@@ -24,11 +27,14 @@ from epicycle.io.inputs import (
 from epicycle.io.records import Recording, read_columns, read_recording
 
 __all__ = [
+    "FIGURE_FORMATS",
+    "TABLE_SUFFIXES",
     "ModelInputs",
     "Recording",
     "atomic_write",
     "check_series",
     "check_writable",
+    "check_writable_folder",
     "read_columns",
     "read_model_inputs",
     "read_profile",

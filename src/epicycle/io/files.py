@@ -13,37 +13,100 @@ import numpy as np
 
 from epicycle.errors import DataError
 
+#: The table formats :func:`write_table_with_metadata` writes, by file extension.
+TABLE_SUFFIXES = (".parquet", ".csv")
+#: The figure formats :func:`epicycle.plotting.save_figure` writes: file extension to the format
+#: name matplotlib knows (a matplotlib dependency, Pillow, writes JPEG).
+FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf", ".jpg": "jpeg", ".jpeg": "jpeg"}
 
-def check_writable(path: str | Path) -> Path:
-    """Raise :class:`DataError` unless a file can be written at ``path``: its folder exists and is
-    writable, and ``path`` is not a folder. Call it before a long computation whose result goes
-    there."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
+
+def _probe(folder: Path) -> str | None:
+    """Create and delete an empty file in ``folder``: None if that worked, else the reason (the
+    only reliable test: permission bits say nothing of read-only or pseudo file systems, ACLs or
+    root)."""
+    probe = folder / f".epicycle-probe.{secrets.token_hex(6)}.tmp"
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+    except OSError as err:
+        return err.strerror or str(err)
+    with suppress(OSError):
+        os.unlink(probe)
+    return None
+
+
+def _check_target(path: Path) -> None:
+    folder = path.parent
     if path.is_dir():
         raise DataError(f"{path}: is a folder, not a file name", parameter="path")
-    if not folder.is_dir():
+    if path.exists() and not path.is_file():
+        raise DataError(f"{path}: exists and is not a regular file", parameter="path")
+    if not folder.exists():
         raise DataError(f"{path}: folder {folder} does not exist", parameter="path")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise DataError(f"{path}: folder {folder} is not writable", parameter="path")
+    if not folder.is_dir():
+        raise DataError(f"{path}: {folder} is a file, not a folder", parameter="path")
+
+
+def check_writable(path: str | Path, suffixes: tuple[str, ...] | None = None) -> Path:
+    """Raise :class:`DataError` unless a file can be written at ``path``: not a folder (nor a
+    device or pipe), its extension one of ``suffixes`` (lower case, e.g. ``(".png", ".svg")``; any
+    when None), its folder exists and a file can be created there (tried). Call it before a long
+    computation whose result goes there; it leaves nothing behind.
+
+    Examples
+    --------
+    >>> check_writable("/no-such-folder/run.parquet")
+    Traceback (most recent call last):
+    ...
+    epicycle.errors.DataError: /no-such-folder/run.parquet: folder /no-such-folder does not exist
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder, not a file name", parameter="path")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        what = f"cannot write a {path.suffix!r} file" if path.suffix else "no extension names the format"
+        raise DataError(f"{path}: {what} (use {', '.join(suffixes)})", parameter="path")
+    _check_target(path)
+    reason = _probe(path.parent)
+    if reason is not None:
+        raise DataError(f"{path}: folder {path.parent} is not writable: {reason}", parameter="path")
     return path
+
+
+def check_writable_folder(folder: str | Path) -> Path:
+    """Raise :class:`DataError` unless ``folder`` is, or can be created as, a folder that files can
+    be written into (tried in it, or in its nearest existing parent); it leaves nothing behind."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise DataError(f"{folder}: exists and is not a folder", parameter="path")
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise DataError(f"{folder}: cannot be created ({existing} is a file, not a folder)", parameter="path")
+    reason = _probe(existing)
+    if reason is not None:
+        where = "" if existing == folder else f" ({existing} is not writable)"
+        raise DataError(f"{folder}: cannot be written{where}: {reason}", parameter="path")
+    return folder
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` and rename the temporary file to ``path`` when it succeeded.
 
+    The temporary file is created in ``path``'s folder like :func:`open` creates a file (mode
+    ``0o666`` less the umask); a file that is replaced keeps its mode.
+
     Raises
     ------
     DataError
-        When the file cannot be created or replaced (naming it); nothing is left behind.
+        When the file cannot be created or replaced (naming it); nothing is left behind, and a
+        file that was there is left as it was.
     """
-    path = check_writable(path)
-    try:  # created like open() would: the umask (and a folder's default ACL) set its mode
-        tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
-    except OSError as err:
-        raise DataError(f"{path}: cannot be written: {err.strerror}", parameter="path") from None
+    path = Path(path)
+    _check_target(path)
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
     try:
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         write(tmp)
         with suppress(OSError):  # no such file yet, or a file system without modes
             os.chmod(tmp, path.stat().st_mode & 0o777)  # a replaced file keeps its mode
