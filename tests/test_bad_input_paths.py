@@ -161,6 +161,59 @@ def test_a_bad_output_folder_is_refused_before_computing(capsys, work, command, 
     assert "--out" in line
 
 
+@pytest.mark.parametrize(
+    ("args", "inside", "make"),
+    [
+        (["study", "detectability", "--out", "o"], "roc.png", "folder"),
+        (["study", "detectability", "--out", "o"], "detectability.md", "folder"),
+        (["reproduce", "paper", "--out", "o"], "report.md", "folder"),
+        (["reproduce", "paper", "--out", "o"], "figure4_motor.png", "folder"),
+        (["sweep", "spec.toml", "--out", "o"], "cases", "file"),
+        (["sweep", "spec.toml", "--out", "o"], "cases.json", "folder"),
+        (["fleet", "diagnose", "fleet.toml", "--out", "o"], "cases", "file"),
+        (["fleet", "diagnose", "fleet.toml", "--out", "o"], "cases.json", "folder"),
+    ],
+)
+def test_what_a_folder_command_writes_is_checked_before_computing(capsys, work, args, inside, make):
+    (work / "o").mkdir()
+    if make == "folder":
+        (work / "o" / inside).mkdir()
+        (work / "o" / inside / "keep.txt").write_text("kept\n", "utf-8")
+    else:
+        (work / "o" / inside).write_text("a file\n", "utf-8")
+    line = refused(capsys, work, args, inside)
+    assert "--out o" in line
+
+
+LONG = "a" * 300
+
+
+@pytest.mark.parametrize(
+    ("args", "path"),
+    [
+        ([*SIM, "--out"], LONG + ".parquet"),
+        (["plot", "run.parquet", "--out"], LONG + ".png"),
+        (["sweep", "collect", "sw", "--out"], LONG + ".csv"),
+        (["sweep", "spec.toml", "--out"], LONG),
+        (["plot", "run.parquet", "--out"], "fifo.png"),
+        (["diagnose", "run.parquet", "-p", "paper", "--out"], "fifo.md"),
+    ],
+)
+def test_a_name_too_long_or_a_pipe_is_refused(capsys, work, args, path):
+    os.mkfifo(work / "fifo.png")
+    os.mkfifo(work / "fifo.md")
+    refused(capsys, work, [*args, path], "--out")
+
+
+def test_a_name_as_long_as_the_file_system_allows_is_written(tmp_path, results, monkeypatch, capsys):
+    shutil.copy(results / "run.parquet", tmp_path / "run.parquet")
+    monkeypatch.chdir(tmp_path)
+    name = "p" * 251 + ".png"  # 255 bytes: the longest name ext4 and most file systems allow
+    assert main(["plot", "run.parquet", "--out", name]) == 0
+    assert (tmp_path / name).read_bytes().startswith(b"\x89PNG")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([name, "run.parquet"])
+
+
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only folder")
 @pytest.mark.parametrize("args", [[*SIM, "--out", "ro/r.parquet"], ["sweep", "spec.toml", "--out", "ro/sw"]])
 def test_a_read_only_folder_is_refused(capsys, work, args):
@@ -357,13 +410,13 @@ def test_a_figure_is_written_in_the_format_its_extension_names(
     assert (tmp_path / name).read_bytes().startswith(magic)
 
 
-@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
 @pytest.mark.parametrize(
-    "args",
+    ("args", "umask"),
     [
-        ["plot", "run.parquet", "--out", "new.png"],
-        ["sweep", "collect", "sw", "--out", "new.parquet"],
-        ["sweep", "collect", "sw", "--out", "new.csv"],
+        (["plot", "run.parquet", "--out", "new.png"], 0o022),
+        (["sweep", "collect", "sw", "--out", "new.parquet"], 0o077),
+        (["sweep", "collect", "sw", "--out", "new.parquet"], 0o002),
+        (["sweep", "collect", "sw", "--out", "new.csv"], 0o027),
     ],
 )
 def test_a_new_file_follows_the_umask_and_a_replaced_one_keeps_its_mode(

@@ -124,15 +124,16 @@ def output_file(path: Path | None, option: str, suffixes) -> None:
             raise DataError(f"{option} {e}") from None
 
 
-def output_folder(path: Path | None, option: str = "--out") -> None:
+def output_folder(path: Path | None, option: str = "--out", files=(), folders=()) -> None:
     """Check before computing that the folder ``path`` given to ``option`` can be created or
-    written into; the one-line error names the option."""
+    written into, and that the ``files`` and sub-``folders`` the command writes there are not
+    in the way; the one-line error names the option."""
     from epicycle.errors import DataError
     from epicycle.io import check_writable_folder
 
     if path is not None:
         try:
-            check_writable_folder(path)
+            check_writable_folder(path, tuple(files), tuple(folders))
         except DataError as e:
             raise DataError(f"{option} {e}") from None
 

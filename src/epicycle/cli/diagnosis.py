@@ -145,10 +145,11 @@ def study_detectability(
     """ROC/AUC of the current indicators against defect size, SNR and speed variation, and
     detection limits."""
     from epicycle.diagnosis.detectability import TYPES, check_axes, check_snrs, detectability
+    from epicycle.diagnosis.detectability_result import DetectabilityResult
     from epicycle.diagnosis.lines import LOCATIONS
     from epicycle.errors import ConfigError
 
-    output_folder(out_dir)
+    output_folder(out_dir, files=DetectabilityResult.REPORT_FILES)
     try:
         snrs = check_snrs(tuple(float(x) for x in snr.split(",")))
     except ValueError:  # not numbers, or (ConfigError) not distinct finite ones

@@ -63,8 +63,9 @@ def sweep_run(
 ) -> None:
     """Run or resume a sweep (also: epicycle sweep SPEC.toml --out DIR)."""
     from epicycle.fleet import cases, load_spec, sweep
+    from epicycle.fleet.store import FOLDER_DIRS, FOLDER_FILES
 
-    output_folder(out_dir)
+    output_folder(out_dir, files=FOLDER_FILES, folders=FOLDER_DIRS)
     options = _options(workers, scheduler=scheduler, retry_failed=retry_failed)
     sp, base = load_spec(spec)  # fails before any case starts
     cb, close = fleet_progress(not as_json and err.is_terminal, len(cases(sp, base)))
@@ -145,8 +146,9 @@ def fleet_diagnose_cmd(
 ) -> None:
     """Diagnose many measured records on the cluster, resumably."""
     from epicycle.fleet import fleet_diagnose
+    from epicycle.fleet.store import FOLDER_DIRS, FOLDER_FILES
 
-    output_folder(out_dir)
+    output_folder(out_dir, files=FOLDER_FILES, folders=FOLDER_DIRS)
     options = _options(workers, scheduler=scheduler, retry_failed=retry_failed)
     summary = fleet_diagnose(manifest, out_dir, options)
     print_fleet_summary(summary, f"fleet {manifest}")

@@ -53,9 +53,9 @@ def reproduce_paper_cmd(
 ) -> None:
     """Table 2 and Figures 4–5 of the founding paper, literal and consistent, with a report."""
     from epicycle.config import parse_override
-    from epicycle.reproduction.paper import reproduce_paper
+    from epicycle.reproduction.paper import PaperReproduction, reproduce_paper
 
-    output_folder(out_dir)
+    output_folder(out_dir, files=PaperReproduction.REPORT_FILES)
     sets = dict(parse_override(s) for s in set_ or [])
     t0 = time.perf_counter()
     status = None if as_json or not err.is_terminal else err.status("running the paper's cases")

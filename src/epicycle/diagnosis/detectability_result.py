@@ -325,6 +325,15 @@ class DetectabilityResult(Result):
             + "\n"
         )
 
+    #: The files :meth:`write_report` writes into its folder.
+    REPORT_FILES: ClassVar[tuple[str, ...]] = (
+        "detectability.json",
+        "auc_vs_size.png",
+        "roc.png",
+        "limit_vs_speed.png",
+        "detectability.md",
+    )
+
     def write_report(self, out_dir: str | Path) -> dict[str, Path]:
         """Write the study into the folder ``out_dir``: ``detectability.json`` (:meth:`save`),
         ``auc_vs_size.png`` and ``roc.png`` (at the first variation), with several variations

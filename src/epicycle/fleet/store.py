@@ -21,6 +21,9 @@ from epicycle.io import atomic_write
 from epicycle.version import __version__
 
 STATUSES = ("ok", "failed")
+#: The files and sub-folders of an output folder (see the module docstring).
+FOLDER_FILES = ("spec.toml", "cases.json")
+FOLDER_DIRS = ("cases", "signals")
 
 #: A temporary file older than this (s) has no writer left (a row is written within seconds).
 STALE_TEMPORARY_S = 300.0

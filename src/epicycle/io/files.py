@@ -20,11 +20,16 @@ TABLE_SUFFIXES = (".parquet", ".csv")
 FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf", ".jpg": "jpeg", ".jpeg": "jpeg"}
 
 
-def _probe(folder: Path) -> str | None:
-    """Create and delete an empty file in ``folder``: None if that worked, else the reason (the
-    only reliable test: permission bits say nothing of read-only or pseudo file systems, ACLs or
-    root)."""
-    probe = folder / f".epicycle-probe.{secrets.token_hex(6)}.tmp"
+def _temporary(path: Path) -> Path:
+    """A fresh temporary name next to ``path`` (``.NAME.XXXX.tmp``, short enough for any name)."""
+    return path.with_name(f".{path.name[:200]}.{secrets.token_hex(6)}.tmp")
+
+
+def _probe(folder: Path, name: str = "epicycle-probe") -> str | None:
+    """Create and delete an empty temporary file in ``folder``: None if that worked, else the
+    reason (the only reliable test: permission bits say nothing of read-only or pseudo file
+    systems, ACLs or root)."""
+    probe = _temporary(folder / name)
     try:
         os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
     except OSError as err:
@@ -46,6 +51,13 @@ def _check_target(path: Path) -> None:
         raise DataError(f"{path}: {folder} is a file, not a folder", parameter="path")
 
 
+def _name_max(folder: Path) -> int:
+    try:
+        return os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):  # pragma: no cover - a platform without pathconf
+        return 255
+
+
 def check_writable(path: str | Path, suffixes: tuple[str, ...] | None = None) -> Path:
     """Raise :class:`DataError` unless a file can be written at ``path``: not a folder (nor a
     device or pipe), its extension one of ``suffixes`` (lower case, e.g. ``(".png", ".svg")``; any
@@ -60,33 +72,51 @@ def check_writable(path: str | Path, suffixes: tuple[str, ...] | None = None) ->
     epicycle.errors.DataError: /no-such-folder/run.parquet: folder /no-such-folder does not exist
     """
     path = Path(path)
-    if path.is_dir():
-        raise DataError(f"{path}: is a folder, not a file name", parameter="path")
-    if suffixes is not None and path.suffix.lower() not in suffixes:
-        what = f"cannot write a {path.suffix!r} file" if path.suffix else "no extension names the format"
-        raise DataError(f"{path}: {what} (use {', '.join(suffixes)})", parameter="path")
-    _check_target(path)
-    reason = _probe(path.parent)
+    try:
+        if path.is_dir():
+            raise DataError(f"{path}: is a folder, not a file name", parameter="path")
+        if suffixes is not None and path.suffix.lower() not in suffixes:
+            what = f"cannot write a {path.suffix!r} file" if path.suffix else "no extension names the format"
+            raise DataError(f"{path}: {what} (use {', '.join(suffixes)})", parameter="path")
+        _check_target(path)
+        if len(os.fsencode(path.name)) > _name_max(path.parent):
+            raise DataError(f"{path}: file name too long", parameter="path")
+    except OSError as err:  # a name the file system refuses to look up (too long, a loop)
+        raise DataError(f"{path}: {err.strerror or err}", parameter="path") from None
+    reason = _probe(path.parent, path.name)
     if reason is not None:
         raise DataError(f"{path}: folder {path.parent} is not writable: {reason}", parameter="path")
     return path
 
 
-def check_writable_folder(folder: str | Path) -> Path:
+def check_writable_folder(
+    folder: str | Path, files: tuple[str, ...] = (), folders: tuple[str, ...] = ()
+) -> Path:
     """Raise :class:`DataError` unless ``folder`` is, or can be created as, a folder that files can
-    be written into (tried in it, or in its nearest existing parent); it leaves nothing behind."""
+    be written into (tried in it, or in its nearest existing parent), in which the ``files`` to be
+    written are not folders and the sub-``folders`` to be made are not files; it leaves nothing
+    behind."""
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
+    try:
+        existing = folder
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+    except OSError as err:  # a name the file system refuses to look up (too long, a loop)
+        raise DataError(f"{folder}: {err.strerror or err}", parameter="path") from None
+    if existing == folder and not folder.is_dir():
         raise DataError(f"{folder}: exists and is not a folder", parameter="path")
-    existing = folder
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
     if not existing.is_dir():
         raise DataError(f"{folder}: cannot be created ({existing} is a file, not a folder)", parameter="path")
     reason = _probe(existing)
     if reason is not None:
         where = "" if existing == folder else f" ({existing} is not writable)"
         raise DataError(f"{folder}: cannot be written{where}: {reason}", parameter="path")
+    for name in files:
+        if (folder / name).exists() and not (folder / name).is_file():
+            raise DataError(f"{folder}: {name} in it is not a file it can replace", parameter="path")
+    for name in folders:
+        if (folder / name).exists() and not (folder / name).is_dir():
+            raise DataError(f"{folder}: {name} in it is a file, not a folder", parameter="path")
     return folder
 
 
@@ -104,7 +134,7 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     """
     path = Path(path)
     _check_target(path)
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+    tmp = _temporary(path)
     try:
         os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         write(tmp)

@@ -171,6 +171,13 @@ class PaperReproduction(Result):
     """
 
     kind: ClassVar[str] = "paper_reproduction"
+    #: The figures :meth:`write_report` writes, and every file it writes into its folder.
+    FIGURE_FILES: ClassVar[dict[str, str]] = {
+        "figure4": "figure4_motor.png",
+        "figure5": "figure5_generator.png",
+        "spectra": "current_spectra.png",
+    }
+    REPORT_FILES: ClassVar[tuple[str, ...]] = (*FIGURE_FILES.values(), "table.json", "report.md")
 
     rows: tuple[Row, ...]
     indicators: tuple[Indicator, ...]
@@ -277,11 +284,7 @@ class PaperReproduction(Result):
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        names = {
-            "figure4": "figure4_motor.png",
-            "figure5": "figure5_generator.png",
-            "spectra": "current_spectra.png",
-        }
+        names = self.FIGURE_FILES
         paths = {}
         if self.runs is not None:
             paths = {key: save_figure(fig, out / names[key], dpi=110) for key, fig in self.figures().items()}
