@@ -172,8 +172,10 @@ def study_detectability(
             f"--speed-variation {','.join(texts)!r}: expected fractions, e.g. 0,0.02,0.08,0.2 (0.08 for ±8 %)"
         ) from None
     check_axes(variations, domain)
-    if realizations < 10 or sizes < 2:
-        raise ConfigError("--realizations must be ≥ 10 and --sizes ≥ 2")
+    if not 10 <= realizations <= 1000:  # each indicator holds realizations × spectrum bins
+        raise ConfigError(f"--realizations must be in [10, 1000] (got {realizations})")
+    if not 2 <= sizes <= 50:
+        raise ConfigError(f"--sizes must be in [2, 50] (got {sizes})")
     positive(duration, "--duration", " s")
     if seed < 0:
         raise ConfigError(f"--seed must be ≥ 0 (got {seed})")
