@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from epicycle.errors import DataError
-from epicycle.io import atomic_write
+from epicycle.io import FIGURE_FORMATS, atomic_write
 from epicycle.signal import MIN_SAMPLES, amplitude_spectrum
 
 
@@ -25,8 +25,20 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` as PNG to ``path``, atomically; returns the path."""
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+    """Write ``fig`` to ``path``, atomically, in the format its extension names (``.png``,
+    ``.svg``, ``.pdf``, ``.jpg``); returns the path.
+
+    Raises
+    ------
+    DataError
+        For any other extension (before anything is rendered), or a file that cannot be written.
+    """
+    path = Path(path)
+    fmt = FIGURE_FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        what = f"cannot write a figure as {path.suffix!r}" if path.suffix else "no extension names the format"
+        raise DataError(f"{path}: {what} (use {', '.join(FIGURE_FORMATS)})")
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt))
 
 
 def channels_figure(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -17,9 +16,13 @@ from epicycle.cli.common import (
     fmt,
     load,
     out,
-    writable,
-    writable_folder,
+    output_file,
+    output_folder,
+    positive,
 )
+
+#: What a Markdown report may be called.
+REPORT_SUFFIXES = (".md", ".markdown", ".txt")
 
 
 # ---------------------------------------------------------------------------- diagnose
@@ -48,23 +51,26 @@ def diagnose_cmd(
             "angle has no fixed zero: without it no planet is named)"
         ),
     ] = None,
-    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report")] = None,
-    png: Annotated[Path | None, typer.Option(help="spectra with the fault families, PNG")] = None,
+    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report (.md)")] = None,
+    png: Annotated[
+        Path | None, typer.Option(help="spectra with the fault families: .png, .svg, .pdf or .jpg")
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Detect, locate and size a gear defect from machine currents."""
     from epicycle.diagnosis import DiagnosisSettings, diagnose
     from epicycle.errors import ConfigError, DataError
-    from epicycle.io import atomic_write, read_recording
+    from epicycle.io import FIGURE_FORMATS, atomic_write, read_recording
     from epicycle.plotting import save_figure
 
+    output_file(out_path, "--out", REPORT_SUFFIXES)
+    output_file(png, "--png", FIGURE_FORMATS)
     if not 0 < far < 0.5:
         raise ConfigError(f"--far must lie in (0, 0.5) (got {far})")
     settings = DiagnosisSettings(false_alarm_rate=far, planet1_angle_deg=planet1_angle)
     if config is None and preset is None:
         raise ConfigError("diagnose needs the gearbox's configuration: give --config FILE or --preset NAME")
     cfg = load(config, preset, set_)
-    writable(out_path, png)
     names = [c.strip() for c in channels.split(",") if c.strip()] or None
     kw = dict(
         channels=names,
@@ -143,18 +149,16 @@ def study_detectability(
 ) -> None:
     """ROC/AUC of the current indicators against defect size, SNR and speed variation, and
     detection limits."""
-    from epicycle.diagnosis.detectability import TYPES, check_axes, detectability
+    from epicycle.diagnosis.detectability import TYPES, check_axes, check_snrs, detectability
+    from epicycle.diagnosis.detectability_result import DetectabilityResult
     from epicycle.diagnosis.lines import LOCATIONS
     from epicycle.errors import ConfigError
 
+    output_folder(out_dir, files=DetectabilityResult.REPORT_FILES)
     try:
-        snrs = tuple(float(x) for x in snr.split(","))
-    except ValueError:
-        raise ConfigError(f"--snr {snr!r}: expected numbers in dB, e.g. 10,20,30") from None
-    if not all(map(math.isfinite, snrs)):
-        raise ConfigError(f"--snr {snr!r}: SNRs must be finite numbers of dB (the study adds noise)")
-    if seed < 0:
-        raise ConfigError(f"--seed must be ≥ 0 (got {seed})")
+        snrs = check_snrs(tuple(float(x) for x in snr.split(",")))
+    except ValueError:  # not numbers, or (ConfigError) not distinct finite ones
+        raise ConfigError(f"--snr {snr!r}: expected distinct finite numbers in dB, e.g. 10,20,30") from None
     kinds = tuple(t.strip() for t in types.split(",") if t.strip())
     bad = [k for k in kinds if k not in TYPES]
     if bad or not kinds:
@@ -173,12 +177,14 @@ def study_detectability(
             f"--speed-variation {','.join(texts)!r}: expected fractions, e.g. 0,0.02,0.08,0.2 (0.08 for ±8 %)"
         ) from None
     check_axes(variations, domain)
-    if realizations < 10 or sizes < 2:
-        raise ConfigError("--realizations must be ≥ 10 and --sizes ≥ 2")
-    if duration is not None and not duration > 0:
-        raise ConfigError(f"--duration must be > 0 s (got {duration})")
+    if not 10 <= realizations <= 1000:  # each indicator holds realizations × spectrum bins
+        raise ConfigError(f"--realizations must be in [10, 1000] (got {realizations})")
+    if not 2 <= sizes <= 50:
+        raise ConfigError(f"--sizes must be in [2, 50] (got {sizes})")
+    positive(duration, "--duration", " s")
+    if seed < 0:
+        raise ConfigError(f"--seed must be ≥ 0 (got {seed})")
     load(None, preset, None)  # validates the preset name with the usual message
-    writable_folder(out_dir)
     res = detectability(
         preset,
         snrs,
