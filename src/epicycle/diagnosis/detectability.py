@@ -365,21 +365,30 @@ def check_axes(speed_variations: tuple[float, ...], domain: str) -> tuple[float,
     return variations
 
 
-def check_work(
-    snrs: tuple[float, ...], n_sizes: int, runs_per_size: int, realizations: int, n_variations: int
-) -> int:
-    """Check a study's size before anything runs: finite SNRs, 2 … MAX_STUDY_SIZES sizes,
-    10 … MAX_REALIZATIONS realizations, at most MAX_STUDY_RUNS simulations and MAX_STUDY_TRIALS
-    scored noisy records (:mod:`epicycle.config.limits`); returns the number of simulations.
-    ``runs_per_size``: the locations × types simulated at each size.
+def check_snrs(snrs: tuple[float, ...]) -> tuple[float, ...]:
+    """The signal-to-noise ratios (dB) as floats, checked: at least one, finite and distinct.
 
     Raises
     ------
-    ConfigError, ResourceError
-        Naming the parameter (``snrs``, ``n_sizes``, ``realizations``).
+    ConfigError
+        Naming the parameter ``snrs``.
     """
-    if not snrs or not all(isinstance(s, int | float) and math.isfinite(s) for s in snrs):
-        raise ConfigError(f"SNRs must be finite numbers of dB (got {list(snrs)})", parameter="snrs")
+    try:
+        values = tuple(float(s) for s in snrs)
+    except (TypeError, ValueError):
+        values = ()
+    if not values or not all(map(math.isfinite, values)) or len(set(values)) < len(values):
+        raise ConfigError(f"SNRs must be distinct finite numbers in dB (got {list(snrs)})", parameter="snrs")
+    return values
+
+
+def check_work(
+    snrs: tuple[float, ...], n_sizes: int, runs_per_size: int, realizations: int, n_variations: int
+) -> int:
+    """Check a study's size before anything runs (:mod:`epicycle.config.limits`): 2 …
+    MAX_STUDY_SIZES sizes, 10 … MAX_REALIZATIONS realizations, at most MAX_STUDY_RUNS simulations
+    (``runs_per_size``: locations × types) and MAX_STUDY_TRIALS scored noisy records; returns the
+    simulations. Raises ConfigError or ResourceError naming ``n_sizes`` or ``realizations``."""
     for name, value, low, high in (
         ("n_sizes", n_sizes, 2, MAX_STUDY_SIZES),
         ("realizations", realizations, 10, MAX_REALIZATIONS),
@@ -387,9 +396,8 @@ def check_work(
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name} must be a whole number ≥ {low} (got {value!r})", parameter=name)
         if value > high:
-            raise ResourceError(
-                f"{name} = {value}: a study takes at most {high} (epicycle.config.limits)", parameter=name
-            )
+            message = f"{name} = {value}: a study takes at most {high} (epicycle.config.limits)"
+            raise ResourceError(message, parameter=name)
     runs = n_variations * (1 + runs_per_size * n_sizes)
     if runs > MAX_STUDY_RUNS:
         raise ResourceError(
@@ -444,9 +452,10 @@ def detectability(
     from epicycle.gears.kinematics import fault_frequencies
 
     variations = check_axes(speed_variations, domain)
-    check_work(tuple(snrs), n_sizes, len(types) * len(locations), realizations, len(variations))
+    snrs = check_snrs(snrs)
+    check_work(snrs, n_sizes, len(types) * len(locations), realizations, len(variations))
     if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise ConfigError(f"duration must be > 0 s (got {duration})", parameter="duration")
+        raise ConfigError(f"duration must be a number of seconds > 0 (got {duration})", parameter="duration")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GeometryWarning)
         cfg = load_preset(preset, {"solver.initial_state": "operating_point"})
@@ -458,7 +467,6 @@ def detectability(
     f_max = (settings.mesh_harmonics + 0.6) * ff["mesh"]
     _check_memory(cfg, duration, max(8 * f_max, 400.0), n_sizes, realizations)
     study = _Study(cfg, duration, max(8 * f_max, 400.0), f_max, realizations, np.random.default_rng(seed))
-    snrs = tuple(float(s) for s in snrs)
     grid = {
         "snrs": snrs,
         "sizes": {kind: list(np.geomspace(*TYPES[kind][1], n_sizes)) for kind in types},

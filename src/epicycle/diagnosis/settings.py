@@ -29,9 +29,14 @@ class DiagnosisSettings:
     severity_duration : float or None
         Model time per severity run, s; default ``max(40 / f_d lowest, 2)`` (40 periods of the
         lowest defect frequency).
-    planet1_angle_deg : float
+    planet1_angle_deg : float or None
         The recorded carrier angle (deg) at which planet 1 stands at the reference (ψ = 0) from
         which the planet positions and the transducer are measured: the tacho's zero offset.
+        None (not stated): 0 for an angle with the carrier's own zero (an angle channel, a
+        once-per-revolution tacho); an angle with an arbitrary zero (a speed channel, a tacho of
+        several pulses per revolution, the tacholess estimate) then names no planet. Stated, it
+        fixes the zero of any recorded angle (of a speed channel: the first sample's; of a
+        multi-pulse tacho: the first pulse's).
 
     Raises
     ------
@@ -55,7 +60,7 @@ class DiagnosisSettings:
     realizations: int = 200
     seed: int = 0
     severity_duration: float | None = None
-    planet1_angle_deg: float = 0.0
+    planet1_angle_deg: float | None = None
 
     def __post_init__(self) -> None:
         def number(name: str) -> float:
@@ -68,7 +73,8 @@ class DiagnosisSettings:
         if not 0 < far < 0.5:
             message = f"false_alarm_rate must lie in (0, 0.5) (got {far})"
             raise ConfigError(message, parameter="false_alarm_rate")
-        number("planet1_angle_deg")
+        if self.planet1_angle_deg is not None:
+            number("planet1_angle_deg")
         for name in ("harmonics", "mesh_harmonics", "sidebands", "realizations", "seed"):
             value = getattr(self, name)
             low = 0 if name == "seed" else 1

@@ -39,7 +39,7 @@ from epicycle.dynamics.model import Model, build_model
 from epicycle.dynamics.result import BlockSum, SimulationResult
 from epicycle.dynamics.sensors import ring_sensor_signal
 from epicycle.errors import ConfigError, ResourceError, SolverError
-from epicycle.io import STREAM_SUFFIXES, ModelInputs, read_model_inputs
+from epicycle.io import TABLE_SUFFIXES, ModelInputs, read_model_inputs
 from epicycle.version import __version__
 
 logger = logging.getLogger(__name__)
@@ -127,7 +127,7 @@ def memory_estimate(config: Config, n_samples: int, fs: float, output: str | Non
     n = config.gear_set.n_planets
     n_state = state_size(n)
     n_out = N_PER_PLANET * n + len(KERNEL_SCALARS)
-    if output in STREAM_SUFFIXES:
+    if output in TABLE_SUFFIXES:
         per_segment = max(1, round(config.solver.chunk * fs))
         return 8 * 2 * min(per_segment, n_samples) * (n_state + n_out) + 7 * STREAM_ROW_GROUP_BYTES
     held = 8 * n_samples * (2 * n_state + n_out + 5 * n + 6)
@@ -170,7 +170,7 @@ def check_run(config: Config, duration: float, fs: float, output: str | None = N
             parameter="duration",
         )
     what = f"a run of {n_samples:,} samples (duration·fs)"
-    if output in STREAM_SUFFIXES:
+    if output in TABLE_SUFFIXES:
         what, way_out = what + " streamed", "use a shorter solver.chunk"
     elif output == ".json":
         what += " saved as JSON"

@@ -48,7 +48,7 @@ from epicycle.dynamics.simulation import (
     stored_energy_row,
 )
 from epicycle.errors import DataError, ResourceError, SolverError
-from epicycle.io import STREAM_SUFFIXES, ModelInputs, TableStream, atomic_write, check_writable
+from epicycle.io import TABLE_SUFFIXES, ModelInputs, TableStream, atomic_write, check_writable
 from epicycle.results import dumps
 from epicycle.version import __version__
 
@@ -195,7 +195,7 @@ def simulate_to_file(
     ((100,), 1)
     """
     path = Path(path)
-    if path.suffix.lower() not in STREAM_SUFFIXES:
+    if path.suffix.lower() not in TABLE_SUFFIXES:
         got = path.suffix or "no suffix"
         message = f"{path}: a streamed run is written to .parquet or .csv (got {got!r})"
         raise DataError(message, parameter="path")

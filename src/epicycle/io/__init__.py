@@ -9,8 +9,11 @@ records), :mod:`.inputs` (a model's data files).
 """
 
 from epicycle.io.files import (
+    FIGURE_FORMATS,
+    TABLE_SUFFIXES,
     atomic_write,
     check_writable,
+    check_writable_folder,
     read_table_with_metadata,
     write_table_with_metadata,
 )
@@ -23,16 +26,18 @@ from epicycle.io.inputs import (
     read_torque_series,
 )
 from epicycle.io.records import Recording, read_columns, read_recording
-from epicycle.io.tables import STREAM_SUFFIXES, TableStream
+from epicycle.io.tables import TableStream
 
 __all__ = [
-    "STREAM_SUFFIXES",
+    "FIGURE_FORMATS",
+    "TABLE_SUFFIXES",
     "ModelInputs",
     "Recording",
     "TableStream",
     "atomic_write",
     "check_series",
     "check_writable",
+    "check_writable_folder",
     "read_columns",
     "read_model_inputs",
     "read_profile",

@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from epicycle.errors import DataError
-
-STREAM_SUFFIXES = (".parquet", ".csv")
+from epicycle.io.files import TABLE_SUFFIXES
 
 
 class TableStream:
@@ -37,7 +36,7 @@ class TableStream:
     def __init__(self, path: str | Path, metadata: str, suffix: str | None = None) -> None:
         self.path = Path(path)
         self.suffix = (suffix or self.path.suffix).lower()
-        if self.suffix not in STREAM_SUFFIXES:
+        if self.suffix not in TABLE_SUFFIXES:
             raise DataError(f"{self.path}: a streamed table is .parquet or .csv (got {self.suffix!r})")
         self._metadata = metadata
         self._writer = None
