@@ -86,6 +86,12 @@ def test_a_streamed_run_that_would_fill_the_disk(capsys, folder, monkeypatch):
     assert "run.parquet" in line and "disk" in line and "100 MB are free" in line
 
 
+def test_reproduce_names_its_sample_rate(capsys, folder, monkeypatch):
+    """The paper's runs have fixed durations: --fs is what makes them too large."""
+    _never_built(monkeypatch)
+    refused(capsys, folder, ["reproduce", "paper", "--fs", "1e7", "--out", "paper"], "--fs")
+
+
 def test_simulate_checks_before_building_in_the_library(monkeypatch):
     from epicycle import simulate
 
@@ -283,10 +289,25 @@ def _corrupt_names(data: bytes) -> bytes:
     ids=["half", "head", "names", "garbage-lead-in", "random"],
 )
 def test_a_damaged_tdms_file_is_one_line(capfd, folder, damage):
-    """capfd: npTDMS's own handler writes to the process's stderr, not to sys.stderr."""
+    """capfd: npTDMS's own handler may write to the process's stderr, not to sys.stderr. Every
+    line on stderr is the error or a configuration's geometry warning: no npTDMS log line."""
     path = _tdms(folder, "damaged.tdms", damage)
-    line = refused(capfd, folder, ["diagnose", path.name, "-p", "paper"], "damaged.tdms")
-    assert "Traceback" not in line and len(line) < 400
+    seen = _Keep(capfd)
+    line = refused(seen, folder, ["diagnose", path.name, "-p", "nrel-5mw"], "damaged.tdms")
+    lines = [ln for ln in seen.err.splitlines() if ln.strip()]
+    assert lines == [line] and len(line) < 400
+
+
+class _Keep:
+    """A capture fixture that also keeps what it was read."""
+
+    def __init__(self, capture) -> None:
+        self.capture, self.err = capture, ""
+
+    def readouterr(self):
+        out = self.capture.readouterr()
+        self.err = out.err
+        return out
 
 
 def test_npTDMS_logging_is_restored_after_a_read(tmp_path):

@@ -53,6 +53,7 @@ def reproduce_paper_cmd(
 ) -> None:
     """Table 2 and Figures 4–5 of the founding paper, literal and consistent, with a report."""
     from epicycle.config import parse_override
+    from epicycle.errors import ResourceError
     from epicycle.reproduction.paper import PaperReproduction, reproduce_paper
 
     output_folder(out_dir, files=PaperReproduction.REPORT_FILES)
@@ -67,6 +68,8 @@ def reproduce_paper_cmd(
             overrides=sets or None,
             progress=(lambda s: status.update(f"running {s}")) if status else None,
         )
+    except ResourceError as e:  # the runs' durations are the paper's: --fs is what sets their size
+        raise ResourceError(str(e), parameter="fs") from None
     finally:
         if status:
             status.stop()

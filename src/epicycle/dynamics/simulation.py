@@ -178,8 +178,8 @@ def check_run(config: Config, duration: float, fs: float, output: str | None = N
     else:
         what += " held in memory"
         way_out = (
-            "stream it to a file (simulate_to_file, .parquet or .csv; on the command line --out "
-            "FILE.parquet), shorten it, or lower fs"
+            "stream it to a file (simulate_to_file, .parquet or .csv; on the command line "
+            "simulate --out FILE.parquet), shorten it, or lower fs"
         )
     check_memory(memory_estimate(config, n_samples, fs, output), what, way_out, parameter="duration")
     return n_samples
