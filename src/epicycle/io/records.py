@@ -250,7 +250,7 @@ def _carrier_angle(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
     if a.size > 1 and a[-1] == a[0]:
         raise DataError(
             f"{path}: channel {name!r}: the carrier angle does not advance over the record (it "
-            f"starts and ends at {a[0]:.6g} rad): not a carrier angle of a turning carrier"
+            f"starts and ends at {a[0]:.6g} rad): the carrier does not turn forwards"
         )
     if a.size > 1 and a[-1] < a[0]:
         raise DataError(
