@@ -92,6 +92,19 @@ def test_reproduce_names_its_sample_rate(capsys, folder, monkeypatch):
     refused(capsys, folder, ["reproduce", "paper", "--fs", "1e7", "--out", "paper"], "--fs")
 
 
+def test_plot_of_a_run_too_large_to_load(capsys, folder, monkeypatch):
+    """A streamed hour is 36 million rows: loading it whole is checked like a run in memory (here
+    a small file against a 20 kB ceiling)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns = {f"c{i}": np.zeros(200) for i in range(55)}  # the size is read before the content
+    pq.write_table(pa.table(columns), folder / "run.parquet")
+    monkeypatch.setenv("EPICYCLE_MEMORY_LIMIT_GB", "2e-5")
+    line = refused(capsys, folder, ["plot", "run.parquet", "--out", "p.png"], "run.parquet")
+    assert "200 rows × 55 columns" in line and "iter_batches" in line
+
+
 def test_simulate_checks_before_building_in_the_library(monkeypatch):
     from epicycle import simulate
 

@@ -158,3 +158,12 @@ def test_simulate_out_streams_and_the_file_loads_like_any_other(capsys, tmp_path
     assert res.summary()["channels"] == summary["channels"]
     assert main(["plot", "run.parquet", "--out", "p.png", "--channels", "vibration,sun_speed"]) == 0
     assert (tmp_path / "p.png").stat().st_size > 0
+
+
+def test_a_failed_integration_leaves_no_file(capsys, tmp_path):
+    """Exit 1, one line, and neither the file nor its spill on disk."""
+    from bad_input import refused
+
+    args = ["simulate", "-p", "paper", "--duration", "0.5", "--out", "run.parquet"]
+    stiff = ["--set", "generator.inductance=1e-13", "--set", "solver.max_steps_per_chunk=2000"]
+    refused(capsys, tmp_path, [*args, *stiff], "integration failed", code=1)

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from epicycle.config import Config, config_from_toml
+from epicycle.config.limits import check_memory
 from epicycle.dynamics.ledger import EnergyLedger
 from epicycle.errors import DataError
 from epicycle.io import read_table_with_metadata, write_table_with_metadata
@@ -319,13 +320,43 @@ class SimulationResult(Result):
 
     @classmethod
     def load(cls, path: str | Path) -> SimulationResult:
-        """Read a file written by :meth:`save`."""
+        """Read a file written by :meth:`save` (or :func:`epicycle.simulate_to_file`).
+
+        Raises
+        ------
+        DataError
+            Not such a file.
+        ResourceError
+            A Parquet file whose channels would need more memory than the ceiling of
+            :mod:`epicycle.config.limits` (a long streamed run: read it in row groups with
+            ``pyarrow.parquet.ParquetFile``).
+        """
         path = Path(path)
         if path.suffix.lower() == ".json":
             return super().load(path)
+        if path.suffix.lower() == ".parquet" and path.is_file():
+            _check_load(path)
         cols, text = read_table_with_metadata(path)
         try:
             meta = json.loads(text)
             return cls.from_columns(cols, meta, str(path))
         except (KeyError, TypeError, ValueError) as err:
             raise DataError(f"{path}: not an epicycle result (bad metadata: {err!r})") from None
+
+
+def _check_load(path: Path) -> None:
+    """Refuse to load a Parquet file whose columns would exceed the memory ceiling (the table and
+    its columns as arrays: twice its values)."""
+    import pyarrow.parquet as pq
+
+    try:
+        meta = pq.read_metadata(path)
+    except Exception:  # not Parquet: the reader says so
+        return
+    rows, columns = meta.num_rows, meta.num_columns
+    check_memory(
+        16 * rows * columns,
+        f"{path}: loading its {rows:,} rows × {columns} columns",
+        "read it a row group at a time (pyarrow.parquet.ParquetFile(path).iter_batches) or keep a "
+        "shorter run",
+    )

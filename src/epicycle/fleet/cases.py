@@ -51,12 +51,15 @@ def content_id(data: Any) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def _axis_sizes(spec: SweepSpec) -> list[int]:
+    return [len(a.values) if a.values is not None else a.grid.num for a in spec.axes if a.random is None]
+
+
 def case_count(spec: SweepSpec) -> int:
     """The number of cases the axes define (before any is built): the product of the list/grid
     axes' lengths, times ``sampling.n`` when there are random axes (an upper bound: repeated draws
     are listed once)."""
-    sizes = [len(a.values) if a.values is not None else a.grid.num for a in spec.axes if a.random is None]
-    n = math.prod(sizes)
+    n = math.prod(_axis_sizes(spec))
     return n * spec.sampling.n if any(a.random is not None for a in spec.axes) else n
 
 
@@ -74,7 +77,7 @@ def check_size(spec: SweepSpec, base: Config) -> int:
 
     n = case_count(spec)
     if n > MAX_SWEEP_CASES:
-        sizes = [len(a.values) if a.values is not None else a.grid.num for a in spec.axes if a.random is None]
+        sizes = _axis_sizes(spec)
         product = " × ".join(map(str, sizes)) + " values of its axes" if sizes else "random axes"
         if any(a.random is not None for a in spec.axes):
             product += f" × sampling.n = {spec.sampling.n}"
@@ -86,8 +89,8 @@ def check_size(spec: SweepSpec, base: Config) -> int:
     run = spec.run
     try:
         samples = check_run(base, run.duration, run.fs)
-    except EpicycleError as err:
-        raise ResourceError(f"sweep {spec.name!r}: run.duration and run.fs: {err}") from None
+    except EpicycleError as err:  # the spec's fields, not simulate's arguments
+        raise type(err)(f"sweep {spec.name!r}: run.duration and run.fs: {err}") from None
     if spec.record.signals:
         per_case = 8 * samples * column_count(base)
         if n * per_case > MAX_SIGNAL_BYTES:
