@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 
 import pytest
 from fleet_helpers import write_spec
@@ -151,8 +152,8 @@ def test_malformed_spec_fails_before_any_case(tmp_path, capsys, extra, message):
             'channels = "generator_current"',
             "record.channels",
         ),
-        ("values = [6e7, 1e8, 1.5e8]", "values = 6e7", "axes.0.values"),
-        ("num = 2", "num = 2.5", "axes.1.grid.num"),
+        ("values = [6e7, 1e8, 1.5e8]", "values = 6e7", "axes[0].values"),
+        ("num = 2", "num = 2.5", "axes[1].grid.num"),
     ],
 )
 def test_wrong_types_in_a_spec_name_the_field(tmp_path, capsys, old, new, field):
@@ -160,7 +161,7 @@ def test_wrong_types_in_a_spec_name_the_field(tmp_path, capsys, old, new, field)
     text = spec_path.read_text()
     assert old in text
     spec_path.write_text(text.replace(old, new, 1))
-    with pytest.raises(ConfigError, match=f"^{spec_path}: .*{field}"):
+    with pytest.raises(ConfigError, match=f"^{re.escape(str(spec_path))}: .*{re.escape(field)}"):
         load_spec(spec_path)
     out = tmp_path / "out"
     assert main(["sweep", "run", str(spec_path), "--out", str(out)]) == 2
@@ -199,19 +200,19 @@ MANIFEST = '[defaults]\npreset = "paper"\nfalse_alarm_rate = 0.02\n[[records]]\n
 @pytest.mark.parametrize(
     ("text", "field"),
     [
-        ("[[records]]\nfile = 7\n", "records.0.file"),
+        ("[[records]]\nfile = 7\n", "records[0].file"),
         ('defaults = 5\n[[records]]\nfile = "a.parquet"\n', "defaults"),
         ('[defaults]\nset = "solver.initial_state"\n[[records]]\nfile = "a.parquet"\n', "defaults.set"),
-        ('[[records]]\nfile = "a.parquet"\nfalse_alarm_rate = "high"\n', "records.0.false_alarm_rate"),
-        ('[[records]]\nfile = "a.parquet"\nfalse_alarm_rate = 0.5\n', "records.0.false_alarm_rate"),
+        ('[[records]]\nfile = "a.parquet"\nfalse_alarm_rate = "high"\n', "records[0].false_alarm_rate"),
+        ('[[records]]\nfile = "a.parquet"\nfalse_alarm_rate = 0.5\n', "records[0].false_alarm_rate"),
         (
             '[defaults]\nfalse_alarm_rate = 0.0\n[[records]]\nfile = "a.parquet"\n',
             "defaults.false_alarm_rate",
         ),
-        ('[[records]]\nfile = "a.parquet"\nchannels = "motor_current"\n', "records.0.channels"),
-        ('[[records]]\nfile = "a.parquet"\nspeed = 3\n', "records.0.speed: unknown key"),
-        ('[[records]]\nbaseline = "a.parquet"\n', "records.0.file: required value missing"),
-        ('[defaults]\npreset = "paper"\n', "records: required value missing"),
+        ('[[records]]\nfile = "a.parquet"\nchannels = "motor_current"\n', "records[0].channels"),
+        ('[[records]]\nfile = "a.parquet"\nspeed = 3\n', "records[0].speed: unknown key"),
+        ('[[records]]\nbaseline = "a.parquet"\n', "records[0].file: required value missing"),
+        ('[defaults]\npreset = "paper"\n', "records: none; add a [[records]] entry"),
         ("records = []\n", "records"),
         ('[[records]]\nfile = "a.parquet"\npreset = "paper"\nconfig = "g.toml"\n', "at most one of preset"),
     ],

@@ -85,6 +85,7 @@ FLAGS = {
     "kind": "--kind",
     "speed_variations": "--speed-variation",
     "domain": "--domain",
+    "baseline": "--baseline",
 }
 
 

@@ -28,10 +28,10 @@ import math
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import tomli_w
-from pydantic import BaseModel, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from epicycle.config.defects import Defect
 from epicycle.config.sections import (
@@ -60,7 +60,7 @@ class Config(Section):
     generator: GeneratorConfig = GeneratorConfig()
     load: LoadConfig = LoadConfig()
     controller: ControllerConfig = ControllerConfig()
-    defects: tuple[Defect, ...] = ()
+    defects: tuple[Defect, ...] = Field(default=(), strict=False)  # a TOML array; each defect strict
     model: ModelConfig = ModelConfig()
     solver: SolverConfig = SolverConfig()
     vibration: VibrationConfig = VibrationConfig()
@@ -179,13 +179,43 @@ class Config(Section):
 PRESETS = ("paper", "paper-literal", "nrel-5mw", "dtu-5mw")
 
 
+def _location(loc: tuple) -> str:
+    """A pydantic error location as a TOML reader writes it: ``records[0].file``,
+    ``defects[1].depth`` (the defect's kind, pydantic's union tag, left out)."""
+    out = ""
+    for i, part in enumerate(loc):
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif str(part).startswith("function-after"):
+            continue
+        elif i > 0 and isinstance(loc[i - 1], int) and part in _DEFECT_KINDS and i < len(loc) - 1:
+            continue  # the tag of the discriminated union of defects: not a key of the file
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+_DEFECT_KINDS = frozenset(
+    get_args(kind.model_fields["kind"].annotation)[0] for kind in get_args(get_args(Defect)[0])
+)
+
+_TYPE_MESSAGES = {  # pydantic's words for the Python type, in the terms of a TOML file
+    "tuple_type": "Input should be a list (a TOML array)",
+    "list_type": "Input should be a list (a TOML array)",
+    "dict_type": "Input should be a table (key = value pairs)",
+    "model_type": "Input should be a table (key = value pairs)",
+    "model_attributes_type": "Input should be a table (key = value pairs)",
+}
+
+
 def format_validation_error(err: ValidationError) -> str:
     """A pydantic validation error as one line: ``field.path: message (got value)`` per problem,
-    joined by ``; `` (unknown keys and missing values worded plainly)."""
+    joined by ``; `` (unknown keys and missing values worded plainly; list entries by index in
+    brackets, ``records[0].file``)."""
     parts = []
     for e in err.errors():
-        loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-after"))
-        msg = e["msg"].removeprefix("Value error, ")
+        loc = _location(e["loc"])
+        msg = _TYPE_MESSAGES.get(e["type"], e["msg"].removeprefix("Value error, "))
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
         elif e["type"] == "missing":
@@ -194,8 +224,6 @@ def format_validation_error(err: ValidationError) -> str:
         shown = "" if e["type"] in ("missing", "value_error") or isinstance(inp, dict) else f" (got {inp!r})"
         parts.append(f"{loc}: {msg}{shown}" if loc else f"{msg}{shown}")
     return "; ".join(parts)
-
-
 
 
 def _plain(value: Any) -> Any:
@@ -249,7 +277,8 @@ def _load_dict(text: str, source: str, base_dir: Path | None, depth: int = 0) ->
         motor, controller = data.get("motor"), data.get("controller")
         targets = [(motor, "torque_file")] if isinstance(motor, dict) else []
         targets += [(controller, "set_point_file")] if isinstance(controller, dict) else []
-        targets += [(d, "file") for d in data.get("defects", []) if isinstance(d, dict)]
+        defects = data.get("defects")  # wrong types are the validation's to report, below
+        targets += [(d, "file") for d in defects if isinstance(d, dict)] if isinstance(defects, list) else []
         for table, key in targets:
             if isinstance(table.get(key), str) and not Path(table[key]).is_absolute():
                 table[key] = str((base_dir / table[key]).resolve())

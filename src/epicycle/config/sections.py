@@ -2,6 +2,13 @@
 
 Every section is a frozen pydantic model that forbids unknown keys and NaN or infinite values; all
 values are SI unless the field name says otherwise (``_deg``).
+
+Types are strict (pydantic's strict mode): an integer field takes an integer only (``n_planets =
+true`` or ``= 3.0`` is refused: TOML tells ``3`` from ``3.0``, and a count written as a decimal is
+more often a value put in the wrong field than a count), a boolean a boolean, a number a number
+(an integer is a number: ``sun_stiffness = 100000000`` is fine; ``"1.4e10"`` and ``true`` are
+not), a string a string. A list field (``planet_positions_deg``, ``defects``) takes a TOML array;
+its entries are strict as well.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ NonNegative = Annotated[float, Field(ge=0)]
 class Section(BaseModel):
     """Base of every configuration section: frozen, no unknown keys, no NaN or infinity."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class GearSetConfig(Section):
@@ -39,7 +46,9 @@ class GearSetConfig(Section):
     ring_teeth: Annotated[int, Field(ge=6, description="Z_r")]
     n_planets: Annotated[int, Field(ge=1, le=24)]
     planet_positions_deg: tuple[float, ...] | None = Field(
-        default=None, description="angular positions of the planets; default equally spaced"
+        default=None,
+        strict=False,  # a TOML array (a list) is taken; its entries stay strict numbers
+        description="angular positions of the planets; default equally spaced",
     )
     module: Positive | None = Field(
         default=None, description="transverse module m, m; default 2·sun_pitch_radius/Z_s"

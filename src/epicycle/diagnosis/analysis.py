@@ -91,9 +91,18 @@ def current_indicators(
     return ind
 
 
-def check_length(recording, config, carrier_hz: float) -> None:
+def check_length(
+    recording, config, carrier_hz: float, what: str = "record", parameter: str | None = None
+) -> None:
     """Raise :class:`DataError` when ``recording`` holds fewer than 5 periods of the lowest defect
-    frequency at ``carrier_hz`` (its own units: s and Hz, or revolutions and orders)."""
+    frequency at ``carrier_hz`` (its own units: s and Hz, or revolutions and orders).
+
+    Five periods put the lines of a family 5 bins apart, so that the ±2-bin lobe of a sideband
+    ``f_m ± f_d`` leaves out the main lobe of the mesh harmonic next to it. A healthy baseline's
+    spectrum is read at the same lines (:func:`drop_carried_lines`), so it needs as much
+    (``what = "baseline"``, ``parameter = "baseline"``): shorter, the mesh harmonics' lobes make
+    lines look carried and the baseline hides them from the record.
+    """
     from epicycle.gears.kinematics import fault_frequencies
 
     gs = config.gear_set
@@ -101,8 +110,9 @@ def check_length(recording, config, carrier_hz: float) -> None:
     lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
     if recording.duration < 5 / lowest:
         raise DataError(
-            f"{recording.source}: record of {recording.duration:.3g} s holds fewer than 5 periods "
-            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s"
+            f"{recording.source}: {what} of {recording.duration:.3g} s holds fewer than 5 periods "
+            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s",
+            parameter=parameter,
         )
 
 

@@ -95,6 +95,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     if misfit:
         return DiagnosisResult.not_applicable(recording.source, misfit, carrier_hz, source, settings)
     check_length(recording, config, carrier_hz)
+    if baseline is not None:  # read at the record's lines: it needs the same length
+        check_length(baseline, config, carrier_hz, "baseline", parameter="baseline")
     in_angle, frame, source = to_angle_domain(recording, config, settings, carrier_hz)
     carrier_hz = frame.carrier_hz
     logger.debug("%s: carrier %.6g Hz from the %s", recording.source, carrier_hz, source)

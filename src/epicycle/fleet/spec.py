@@ -20,16 +20,19 @@ Examples
 
 from __future__ import annotations
 
+import copy
+import json
 import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from epicycle.config import Config, format_validation_error, load_config, load_preset
 from epicycle.errors import ConfigError
+from epicycle.fleet.checks import simulated_channel, value_problem
 
 
 class _Spec(BaseModel):
@@ -57,6 +60,18 @@ class RunSpec(_Spec):
     duration: Annotated[float, Field(gt=0)] = 2.0
     fs: Annotated[float, Field(gt=0)] = 2000.0
     start: Annotated[float, Field(ge=0)] = 0.0
+
+    @model_validator(mode="after")
+    def _window(self) -> RunSpec:
+        # the samples t = k/fs, k < round(duration·fs), with t ≥ start (SimulationResult.window)
+        left = round(self.duration * self.fs) - math.ceil(self.start * self.fs - 1e-9)
+        if left < 2:
+            raise ValueError(
+                f"start = {self.start:g} s leaves {max(left, 0)} sample(s) of the {self.duration:g} s "
+                f"run at {self.fs:g} Hz for the statistics (t ≥ start); it needs at least 2: give a "
+                "start below the duration"
+            )
+        return self
 
 
 class GridSpec(_Spec):
@@ -155,6 +170,16 @@ class RecordSpec(_Spec):
     indicators: bool = True
     signals: bool = False
 
+    @model_validator(mode="after")
+    def _known(self) -> RecordSpec:
+        for i, name in enumerate(self.channels):
+            if not simulated_channel(name):
+                raise ValueError(
+                    f"channels[{i}] = {name!r} is not a channel of a simulation (motor_current, "
+                    "generator_current, sun_speed, vibration, sun_mesh_force_1, …)"
+                )
+        return self
+
 
 class SamplingSpec(_Spec):
     """The seed of the random axes and the number of joint draws."""
@@ -205,6 +230,22 @@ class RecordDefaults(_Spec):
             raise ValueError("give at most one of preset and config")
         return self
 
+    @field_validator("channels")
+    @classmethod
+    def _diagnosed(cls, channels: list[str] | None) -> list[str] | None:
+        from epicycle.diagnosis.applicability import MODEL_CURRENTS
+
+        if channels is not None and not channels:
+            raise ValueError("an empty list: name the channels to read, or leave channels out to read all")
+        for i, name in enumerate(channels or []):
+            if name not in (*MODEL_CURRENTS, "vibration"):
+                raise ValueError(
+                    f"channels[{i}] = {name!r}: the diagnosis reads the currents "
+                    f"{', '.join(MODEL_CURRENTS)} and a 'vibration' channel (the carrier angle, a "
+                    "tacho or a speed channel: angle_column, tacho_column, speed_column)"
+                )
+        return channels
+
     def read_options(self) -> dict[str, Any]:
         """The keyword arguments of :func:`epicycle.io.read_recording` this entry sets."""
         keys = ("time_column", "fs", "angle_column", "tacho_column", "pulses_per_revolution", "speed_column")
@@ -223,7 +264,13 @@ class Manifest(_Spec):
     """A validated fleet manifest: ``[defaults]`` and at least one ``[[records]]`` entry."""
 
     defaults: RecordDefaults = RecordDefaults()
-    records: Annotated[list[RecordEntry], Field(min_length=1)]
+    records: list[RecordEntry] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _some(self) -> Manifest:
+        if not self.records:
+            raise ValueError('records: none; add a [[records]] entry (file = "RECORD") for each record')
+        return self
 
     def entries(self) -> list[RecordEntry]:
         """Every record with the defaults filled in (a record's preset or config replaces both of
@@ -298,6 +345,11 @@ def resolve(path: str | Path, relative_to: Path) -> Path:
 def load_spec(path: str | Path) -> tuple[SweepSpec, Config]:
     """Read and validate a sweep spec, and its base configuration; nothing runs yet.
 
+    The values of each axis are checked against the base configuration: a value of the wrong type
+    or outside its field's range (``"6e7"`` for a stiffness, ``3.5`` for a tooth count) is refused
+    here, not by every case. A grid over an integer field (tooth counts, ``n_planets``) gives
+    integers, and must fall on whole numbers.
+
     Raises
     ------
     ConfigError
@@ -306,23 +358,74 @@ def load_spec(path: str | Path) -> tuple[SweepSpec, Config]:
     """
     path = Path(path)
     spec = _validated(SweepSpec, read_toml(path), path)
-    if spec.base.preset is not None:
-        base = load_preset(spec.base.preset, spec.base.set)
-    else:
-        base = load_config(resolve(spec.base.file, path.parent), spec.base.set)
+    try:
+        if spec.base.preset is not None:
+            base = load_preset(spec.base.preset, spec.base.set)
+        else:
+            base = load_config(resolve(spec.base.file, path.parent), spec.base.set)
+    except ConfigError as err:  # the spec names the configuration: say which file it was
+        raise ConfigError(f"{path}: base: {err}") from None
     dumped = base.model_dump(mode="json")
-    for axis in spec.axes:
+    axes = []
+    for i, axis in enumerate(spec.axes):
         try:
             set_field(dumped, axis.field, None, check_only=True)
         except ConfigError as err:
-            raise ConfigError(f"{path}: axes: {err}") from None
+            raise ConfigError(f"{path}: axes[{i}]: {err}") from None
+        axes.append(_typed_axis(axis, f"{path}: axes[{i}]", dumped))
     if not any(a.random is not None for a in spec.axes) and spec.sampling.n != 1:
         raise ConfigError(f"{path}: sampling.n applies to random axes only")
-    return spec, base
+    return spec.model_copy(update={"axes": axes}), base
+
+
+def _typed_axis(axis: AxisSpec, where: str, dumped: dict[str, Any]) -> AxisSpec:
+    """``axis`` with a grid over an integer field as its (integer) values; a ConfigError
+    ``where: …`` when a value of the axis fits no case."""
+    node: Any = dumped
+    for k in axis.field.split("."):
+        node = node[int(k)] if isinstance(node, list) else node[k]
+    integer = isinstance(node, int) and not isinstance(node, bool)
+    if integer and axis.grid is not None:
+        points = axis.deterministic()
+        if all(float(p).is_integer() for p in points):
+            axis = axis.model_copy(update={"grid": None, "values": [int(p) for p in points]})
+    if integer and axis.random is not None and axis.random.distribution != "choice":
+        raise ConfigError(
+            f"{where}.random: {axis.field} is an integer and {axis.random.distribution} draws are "
+            'not: use distribution = "choice" with the values'
+        )
+    r = axis.random
+    if axis.values is not None:
+        samples = [(f"values[{j}]", v) for j, v in enumerate(axis.values)]
+    elif axis.grid is not None:
+        pts = axis.deterministic()
+        samples = [("grid.start", pts[0]), ("grid.stop", pts[-1])]
+    elif r.distribution == "choice":
+        samples = [(f"random.values[{j}]", v) for j, v in enumerate(r.values)]
+    else:
+        keys = ("mean",) if r.distribution == "normal" else ("low", "high")
+        samples = [(f"random.{k}", getattr(r, k)) for k in keys]
+
+    def configured(value: Any) -> dict[str, Any]:
+        data = copy.deepcopy(dumped)
+        set_field(data, axis.field, value)
+        return data
+
+    problem = value_problem(configured, samples)
+    if problem is not None:
+        raise ConfigError(f"{where}.{problem}")
+    return axis
+
+
+def record_config(entry: RecordEntry, folder: Path) -> Config:
+    """The configuration of a manifest's record (files relative to ``folder``, the manifest's)."""
+    if entry.config is not None:
+        return load_config(resolve(entry.config, folder), entry.set)
+    return load_preset(entry.preset or "paper", entry.set)
 
 
 def load_manifest(path: str | Path) -> Manifest:
-    """Read and validate a fleet manifest (its configurations are loaded when its tasks are built).
+    """Read and validate a fleet manifest, and load the configuration of each record.
 
     Raises
     ------
@@ -334,7 +437,16 @@ def load_manifest(path: str | Path) -> Manifest:
     path = Path(path)
     manifest = _validated(Manifest, read_toml(path), path)
     try:
-        manifest.entries()
+        entries = manifest.entries()
     except ValidationError as err:  # a merge that breaks a rule neither part breaks alone
         raise ConfigError(f"{path}: records: {format_validation_error(err)}") from None
+    loaded: set[str] = set()  # records mostly share a configuration: load each one once
+    for i, entry in enumerate(entries):
+        key = json.dumps([entry.preset, entry.config, entry.set], sort_keys=True, default=str)
+        if key not in loaded:
+            try:
+                record_config(entry, path.parent)
+            except ConfigError as err:
+                raise ConfigError(f"{path}: records[{i}]: {err}") from None
+            loaded.add(key)
     return manifest
