@@ -199,12 +199,12 @@ _DEFECT_KINDS = frozenset(
     get_args(kind.model_fields["kind"].annotation)[0] for kind in get_args(get_args(Defect)[0])
 )
 
-_TYPE_MESSAGES = {  # pydantic's words for the Python type, in the terms of a TOML file
-    "tuple_type": "Input should be a list (a TOML array)",
-    "list_type": "Input should be a list (a TOML array)",
-    "dict_type": "Input should be a table (key = value pairs)",
-    "model_type": "Input should be a table (key = value pairs)",
-    "model_attributes_type": "Input should be a table (key = value pairs)",
+_TYPE_MESSAGES = {  # pydantic's words for the Python type, in the terms of a file
+    "tuple_type": "Input should be a list",
+    "list_type": "Input should be a list",
+    "dict_type": "Input should be a table of keys and values",
+    "model_type": "Input should be a table of keys and values",
+    "model_attributes_type": "Input should be a table of keys and values",
 }
 
 
@@ -300,8 +300,12 @@ def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Co
         text = path.read_text("utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ConfigError(f"{path}: cannot read: {err}") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a TOML file") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text file (not UTF-8)") from None
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read: {err.strerror or err}") from None
     data = _load_dict(text, str(path), path.parent)
     if overrides:
         apply_overrides(data, overrides)

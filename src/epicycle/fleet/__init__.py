@@ -1,6 +1,8 @@
 """Sweeps, Monte Carlo and fleet diagnosis on dask.distributed — resumable, failure-isolated.
 
 * :mod:`~epicycle.fleet.spec` — the sweep spec and the fleet manifest (validated TOML);
+* :mod:`~epicycle.fleet.checks` — what the spec and manifest name, checked before anything runs
+  (channel names, axis values against the base configuration), and a folder's ``cases.json``;
 * :mod:`~epicycle.fleet.cases` — the cases of a spec and the records of a manifest, named by hash;
 * :mod:`~epicycle.fleet.store` — the output folder: one row file per case, status, collection;
 * :mod:`~epicycle.fleet.tasks` — what runs on a worker (and its dask preload, ``dask_setup``);

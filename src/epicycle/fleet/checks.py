@@ -2,10 +2,10 @@
 
 * :func:`simulated_channel` — whether a name is a channel some simulation has (a spec's
   ``record.channels``);
-* :func:`value_problem` — the first value of a swept axis that no case could take: a wrong type
-  (``"6e7"`` for a stiffness, ``3.5`` or ``true`` for a tooth count), a value outside the field's
-  own range or not among its choices. What depends on the other fields (the geometry rules, the
-  cross-field checks) is left to each case, which fails alone;
+* :func:`value_problem` — the first value of a swept axis that no case could take for its type:
+  ``"6e7"`` for a stiffness, ``3.5`` or ``true`` for a tooth count, a word not among a field's
+  choices. A value out of its field's range (``-1`` H) is left to its case, as are the geometry
+  rules and the cross-field checks: that case fails alone, with its reason;
 * :func:`load_cases` — a folder's ``cases.json``, validated (a broken one is a one-line error).
 """
 
@@ -44,18 +44,24 @@ def simulated_channel(name: str) -> bool:
     return stem in per_planet and number.isdigit() and number[0] != "0" and int(number) <= most
 
 
+#: pydantic's errors of a value's type (besides every ``*_type``): what no case can take
+TYPE_ERRORS = frozenset(
+    {"int_from_float", "literal_error", "union_tag_invalid", "union_tag_not_found"}
+    | {"extra_forbidden", "missing"}
+)
+
+
 def value_problem(configured: Callable[[Any], dict[str, Any]], samples: list[tuple[str, Any]]) -> str | None:
-    """The first of ``samples`` (label, value) that no configuration can take, as
+    """The first of ``samples`` (label, value) whose type no configuration takes, as
     ``"label: field: message"``, or None. ``configured(value)`` is the base configuration's data
-    with the value set; an error of a field itself (type, range, choices) is a problem, one of the
-    rules across fields (pydantic's ``value_error``) is not."""
+    with the value set. A range or a rule across fields is not checked here (each case does)."""
     for label, value in samples:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", GeometryWarning)
                 Config.model_validate(configured(value))
         except ValidationError as err:
-            if any(e["type"] not in ("value_error", "assertion_error") for e in err.errors()):
+            if any(e["type"].endswith("_type") or e["type"] in TYPE_ERRORS for e in err.errors()):
                 return f"{label}: {format_validation_error(err)}"
     return None
 

@@ -266,6 +266,13 @@ class Manifest(_Spec):
     defaults: RecordDefaults = RecordDefaults()
     records: list[RecordEntry] = Field(default_factory=list)
 
+    @field_validator("records", mode="before")
+    @classmethod
+    def _array_of_tables(cls, records: Any) -> Any:
+        if isinstance(records, dict):
+            raise ValueError("[records] is one table: write [[records]] (double brackets) before each record")
+        return records
+
     @model_validator(mode="after")
     def _some(self) -> Manifest:
         if not self.records:
@@ -345,10 +352,11 @@ def resolve(path: str | Path, relative_to: Path) -> Path:
 def load_spec(path: str | Path) -> tuple[SweepSpec, Config]:
     """Read and validate a sweep spec, and its base configuration; nothing runs yet.
 
-    The values of each axis are checked against the base configuration: a value of the wrong type
-    or outside its field's range (``"6e7"`` for a stiffness, ``3.5`` for a tooth count) is refused
-    here, not by every case. A grid over an integer field (tooth counts, ``n_planets``) gives
-    integers, and must fall on whole numbers.
+    The values of each axis are checked against the base configuration's types: a value of the
+    wrong type (``"6e7"`` for a stiffness, ``3.5`` for a tooth count, a word not among a field's
+    choices) is refused here, not by every case; a value out of range fails its case alone. A grid
+    over an integer field (tooth counts, ``n_planets``) gives integers, and must fall on whole
+    numbers.
 
     Raises
     ------
@@ -380,15 +388,17 @@ def load_spec(path: str | Path) -> tuple[SweepSpec, Config]:
 
 def _typed_axis(axis: AxisSpec, where: str, dumped: dict[str, Any]) -> AxisSpec:
     """``axis`` with a grid over an integer field as its (integer) values; a ConfigError
-    ``where: …`` when a value of the axis fits no case."""
+    ``where: …`` when a value of the axis has a type no case takes."""
     node: Any = dumped
     for k in axis.field.split("."):
         node = node[int(k)] if isinstance(node, list) else node[k]
     integer = isinstance(node, int) and not isinstance(node, bool)
     if integer and axis.grid is not None:
         points = axis.deterministic()
-        if all(float(p).is_integer() for p in points):
-            axis = axis.model_copy(update={"grid": None, "values": [int(p) for p in points]})
+        if not all(float(p).is_integer() for p in points):
+            shown = ", ".join(f"{p:g}" for p in points[:4]) + (", …" if len(points) > 4 else "")
+            raise ConfigError(f"{where}.grid: {axis.field} is an integer and the grid gives {shown}")
+        axis = axis.model_copy(update={"grid": None, "values": [int(p) for p in points]})
     if integer and axis.random is not None and axis.random.distribution != "choice":
         raise ConfigError(
             f"{where}.random: {axis.field} is an integer and {axis.random.distribution} draws are "
