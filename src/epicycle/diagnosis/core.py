@@ -5,12 +5,13 @@ from __future__ import annotations
 import logging
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
 from epicycle.diagnosis.analysis import analyse, check_length
 from epicycle.diagnosis.angle import carrier_angle, to_angle_domain
-from epicycle.diagnosis.applicability import check_channels, misfits
+from epicycle.diagnosis.applicability import SPEED_RANGE, check_channels, misfits
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
 from epicycle.diagnosis.planets import (
     MIN_PLANET_TURNS,
@@ -25,9 +26,9 @@ from epicycle.diagnosis.result import DiagnosisResult
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.severity import config_at_speed, severity, simulated_recording
 from epicycle.diagnosis.speed import estimate_carrier_hz
+from epicycle.dynamics.nominal import report
 from epicycle.errors import DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
-from epicycle.io import Recording
 
 logger = logging.getLogger(__name__)
 
@@ -78,18 +79,20 @@ def diagnose(recording, config, baseline=None, settings: DiagnosisSettings | Non
 
 def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisResult:
     if full.carrier_angle is not None and settings.planet1_angle_deg:
-        angle = full.carrier_angle - math.radians(settings.planet1_angle_deg)
-        full = Recording(full.source, full.fs, full.channels, angle)
+        full = replace(full, carrier_angle=full.carrier_angle - math.radians(settings.planet1_angle_deg))
     currents = {k: v for k, v in full.channels.items() if k != "vibration"}
     if not currents:
         raise DataError(
             f"{full.source}: no current channel; defects are detected, located and sized from "
             "machine currents, and a 'vibration' channel only serves to name the planet"
         )
-    recording = Recording(full.source, full.fs, currents, full.carrier_angle)
+    recording = replace(full, channels=currents)  # the angle and its source kept
     check_channels(recording)
     carrier_hz, source, misfit = math.nan, "not estimated", misfits(recording, config, settings)
     if not misfit:
+        nominal = report(config).frequencies_hz.get("carrier")
+        if nominal is not None and nominal > 0:  # too short even at the fastest plausible speed
+            check_length(recording, config, (1 + SPEED_RANGE) * nominal)
         carrier_hz, source = estimate_carrier_hz(recording, config)
         misfit = misfits(recording, config, settings, carrier_hz, source)
     if misfit:
@@ -113,17 +116,17 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
     else:
         angle, _ = carrier_angle(baseline, config, estimate_carrier_hz(baseline, config)[0])
     a = analyse(in_angle, config, settings, 1.0, frame.record(baseline, angle))
-    averages = {}
+    averages, indicators = {}, dict(a.indicators)
     if "vibration" in full.channels:
         if full.carrier_angle is not None and planet_turns(full, at_speed) >= MIN_PLANET_TURNS:
             averages = planet_averages(full, at_speed)
-        a["indicators"]["vibration"] = vibration_indicators(full, at_speed, averages)
-    ratios = {loc: a["statistics"][loc] / a["thresholds"][loc] for loc in LOCATIONS}
+        indicators["vibration"] = vibration_indicators(full, at_speed, averages)
+    ratios = {loc: a.statistics[loc] / a.thresholds[loc] for loc in LOCATIONS}
     detected = any(r > 1 for r in ratios.values())
-    own = {loc: a["own_statistics"][loc] / a["own_thresholds"][loc] for loc in LOCATIONS}
+    own = {loc: a.own_statistics[loc] / a.own_thresholds[loc] for loc in LOCATIONS}
     location = max(own, key=own.get) if detected else None
-    reason = (
-        planet_reason(config, full)
+    reason = (  # "not identified: ..." until a planet is named; "planet not named: ..." withholds it
+        planet_reason(config, full, settings.planet1_angle_deg)
         if location in ("planet", None)
         else f"not applicable: the defect is located on the {location}"
     )
@@ -149,16 +152,16 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings) -> DiagnosisR
         severity_noise_interval=None if estimate is None else estimate.noise_interval,
         te_area=None if estimate is None else estimate.te_area,
         te_area_interval=None if estimate is None else estimate.te_area_interval,
-        statistics=a["statistics"],
-        thresholds=a["thresholds"],
+        statistics=a.statistics,
+        thresholds=a.thresholds,
         carrier_hz=carrier_hz,
         speed_source=source,
         speed_range_hz=frame.speed_range_hz,
-        indicators=a["indicators"],
+        indicators=indicators,
         settings=settings,
         source=recording.source,
-        families={k: v.tolist() for k, v in a["families"].items()},
+        families={k: v.tolist() for k, v in a.families.items()},
         location_ratios=own,
         planet_averages=averages,
-        spectrum=a["spectra"],
+        spectrum=a.spectra,
     )

@@ -3,6 +3,7 @@ channel selection, sample rate, carrier angle (angle, tacho or speed channel), c
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,12 +49,18 @@ class Recording:
     channels : dict of str to ndarray
     carrier_angle : ndarray or None
         Carrier angle, rad (from an angle channel, or integrated from tacho pulses).
+    angle_source : str
+        What ``carrier_angle`` was made from: ``"angle channel"`` (the default: a recorded or
+        simulated angle) and ``"tacho"`` (once per revolution) have the carrier's own zero (up to
+        the offset to planet 1, ``planet1_angle_deg``); an ``"N-pulse tacho"`` (N > 1) or a
+        ``"speed channel"`` has an arbitrary zero (the first pulse, the first sample).
     """
 
     source: str
     fs: float
     channels: dict
     carrier_angle: np.ndarray | None = None
+    angle_source: str = "angle channel"
 
     @property
     def duration(self) -> float:
@@ -67,6 +74,8 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
     """Every column of a CSV, Parquet, MAT or TDMS file, or of a simulation saved as JSON, as raw
     arrays (not yet validated)."""
     suffix = path.suffix.lower()
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder, not a data file")
     try:
         if suffix in (".csv", ".txt", ".parquet"):
             if suffix != ".parquet":
@@ -103,24 +112,38 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
                 ) from None
             return {k: np.atleast_1d(np.asarray(v)) for k, v in data.items() if not k.startswith("__")}
         if suffix == ".tdms":
-            from nptdms import TdmsFile
-
-            out = {}
-            with TdmsFile.open(path) as tdms:
-                for group in tdms.groups():
-                    for ch in group.channels():
-                        arr = ch[:]
-                        out[f"{group.name}/{ch.name}"] = arr
-                        out.setdefault(ch.name, arr)
-                        inc = ch.properties.get("wf_increment")
-                        if inc:
-                            out.setdefault("__wf_increment__", np.array([float(inc)]))
-            return out
+            return _tdms_columns(path)
     except DataError:
         raise
     except Exception as err:
         raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
     raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat, .tdms or .json)")
+
+
+def _tdms_columns(path: Path) -> dict[str, np.ndarray]:
+    """Every channel of a TDMS file as ``group/channel`` and ``channel``, with the waveform
+    increment; npTDMS's own warnings about a damaged file stay off stderr (the error says it)."""
+    from nptdms import TdmsFile
+    from nptdms.log import log_manager
+
+    out: dict[str, np.ndarray] = {}
+    level = log_manager.log_level
+    log_manager.set_level(logging.ERROR)
+    try:
+        with TdmsFile.open(path) as tdms:
+            for group in tdms.groups():
+                for ch in group.channels():
+                    arr = ch[:]
+                    out[f"{group.name}/{ch.name}"] = arr
+                    out.setdefault(ch.name, arr)
+                    inc = ch.properties.get("wf_increment")
+                    if inc:
+                        out.setdefault("__wf_increment__", np.array([float(inc)]))
+    finally:
+        log_manager.set_level(level)
+    if not out:
+        raise DataError(f"{path}: holds no TDMS channel (not a TDMS file, or a damaged one)")
+    return out
 
 
 def _numeric(path: Path, name: str, raw: np.ndarray, kind: str = "channel") -> np.ndarray:
@@ -249,6 +272,8 @@ def read_recording(
         sample rate, channels of different lengths — naming the file, channel and row.
     """
     path = Path(path)
+    if fs is not None and not (math.isfinite(fs) and fs > 0):
+        raise DataError(f"sample rate must be a positive number of Hz (got {fs})", parameter="fs")
     if not path.exists():
         raise DataError(f"{path}: file not found")
     cols = _columns_from_file(path)
@@ -276,7 +301,7 @@ def read_recording(
             raise DataError(f"{path}: no time column {time_column!r} and no sample rate: give fs")
     if not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{path}: sample rate must be positive (got {fs})")
-    angle = None
+    angle, kind = None, "angle channel"
     if angle_column:
         angle = _carrier_angle(path, angle_column, cols[angle_column])
     elif tacho_column:
@@ -286,6 +311,7 @@ def read_recording(
         if edges.size < 3:
             raise DataError(f"{path}: channel {tacho_column!r}: fewer than 3 tacho pulses")
         k = np.arange(edges.size) * 2 * np.pi / pulses_per_revolution
+        kind = "tacho" if pulses_per_revolution == 1 else f"{pulses_per_revolution}-pulse tacho"
         angle = np.interp(np.arange(n_rows), edges, k, left=np.nan, right=np.nan)
         slope = (k[-1] - k[0]) / (edges[-1] - edges[0])
         head = np.isnan(angle) & (np.arange(n_rows) < edges[0])
@@ -304,5 +330,5 @@ def read_recording(
                 f"{path}: channel {speed_column!r}, row {int(slow[0]) + 1}: carrier speed "
                 f"{speed[slow[0]]:.6g} rad/s; the carrier must turn forwards (speed > 0)"
             )
-        angle = angle_from_speed(speed, float(fs))
-    return Recording(str(path), float(fs), data, angle)
+        angle, kind = angle_from_speed(speed, float(fs)), "speed channel"
+    return Recording(str(path), float(fs), data, angle, kind)
