@@ -697,17 +697,17 @@ SPECS = {  # id -> (spec text, needle, owner of a failure)
     "axis value negative": (
         f'[base]\npreset = "{PRESET}"\n[[axes]]\nfield = "mesh.sun_stiffness"\nvalues = [-1.0, 1e9]\n',
         "mesh.sun_stiffness",
-        "specs",
+        None,
     ),
     "axis value nan": (
         f'[base]\npreset = "{PRESET}"\n[[axes]]\nfield = "mesh.backlash"\nvalues = [nan, 1e-5]\n',
         "mesh.backlash",
-        "specs",
+        None,
     ),
     "axis teeth not assemblable": (
         f'[base]\npreset = "{PRESET}"\n[[axes]]\nfield = "gear_set.n_planets"\nvalues = [3, 7]\n',
         "gear_set",
-        "specs",
+        None,
     ),
 }
 

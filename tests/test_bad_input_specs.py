@@ -12,6 +12,10 @@ started, nothing is simulated). Decisions:
   gives integers (and must fall on whole numbers).
 * ``channels = "motor_current"`` is refused, not read as a one-element list: a string where a
   list belongs is as likely ``"motor_current,generator_current"`` as one name.
+* A sweep axis value no case can take is refused with the spec: a wrong type, and for listed
+  values and grids a value out of its field's range, or one breaking a rule across fields when its
+  axis is the only one. What only some cases cannot take (a rule with other axes swept, a random
+  draw past a bound) fails those cases alone, as docs/fleet.md says.
 * ``--set`` values are TOML literals (``4``, ``1e9``, ``true``; a bare word is a string), so
   ``--set gear_set.n_planets=4`` and ``--set mesh.sun_stiffness=1e9`` work and
   ``--set solver.rtol=x`` or ``--set mesh.sun_stiffness=.5e9`` (not a TOML number) are refused.
@@ -242,6 +246,23 @@ SPECS = {
     "axis field unknown": (_spec('field = "mesh.sun_stiffness"', 'field = "mesh.stiffnes"'), "mesh.stiffnes"),
     "values not a list": (_spec("values = [6e7, 1e8]", "values = 6e7"), "axes[0].values"),
     "values strings": (_spec("values = [6e7, 1e8]", 'values = ["6e7", "1e8"]'), "axes[0].values[0]"),
+    "value out of range": (_spec("values = [6e7, 1e8]", "values = [6e7, -1e8]"), "axes[0].values[1]"),
+    "value out of range, two axes": (
+        _spec(
+            "values = [6e7, 1e8]\n",
+            'values = [6e7, -1e8]\n[[axes]]\nfield = "mesh.backlash"\nvalues = [0.0]\n',
+        ),
+        "axes[0].values[1]: mesh.sun_stiffness: Input should be greater than 0",
+    ),
+    "value nan": (_spec("values = [6e7, 1e8]", "values = [6e7, nan]"), "axes[0].values[1]"),
+    "grid below range": (
+        _spec("values = [6e7, 1e8]", "grid = {start = -6e7, stop = 1e8, num = 3}"),
+        "axes[0].grid.start",
+    ),
+    "count no gear set assembles, the only axis": (
+        _spec(AXIS, 'field = "gear_set.n_planets"\nvalues = [3, 7]'),
+        "axes[0].values[1]: gear_set: assembly condition violated",
+    ),
     "values bools": (_spec("values = [6e7, 1e8]", "values = [true, false]"), "axes[0].values[0]"),
     "grid num decimal": (
         _spec("values = [6e7, 1e8]", "grid = {start = 6e7, stop = 1e8, num = 2.5}"),
@@ -334,26 +355,30 @@ def test_a_spec_or_manifest_that_is_not_a_text_file_is_refused(tmp_path, capsys,
 
 def test_a_grid_over_an_integer_field_gives_integers(tmp_path):
     spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(AXIS, 'field = "gear_set.sun_teeth"\ngrid = {start = 19, stop = 23, num = 3}'))
+    spec.write_text(_spec(AXIS, 'field = "gear_set.sun_teeth"\ngrid = {start = 16, stop = 22, num = 3}'))
     got = cases(*load_spec(spec))
     teeth = [c.config["gear_set"]["sun_teeth"] for c in got]
-    assert teeth == [19, 21, 23] and all(type(t) is int for t in teeth)
-    assert [c.params["gear_set.sun_teeth"] for c in got] == [19, 21, 23]
+    assert teeth == [16, 19, 22] and all(type(t) is int for t in teeth)
+    assert [c.params["gear_set.sun_teeth"] for c in got] == [16, 19, 22]
 
 
 @pytest.mark.parametrize(
-    "axis",
+    "axes",
     [
-        'field = "gear_set.sun_teeth"\nvalues = [19, 20]',  # 20 breaks the assembly rule
-        'field = "mesh.sun_stiffness"\nvalues = [6e7, -1e8]',  # out of range
-        'field = "mesh.sun_stiffness"\ngrid = {start = -6e7, stop = 1e8, num = 3}',
+        # 7 planets cannot be assembled with these teeth, but sun_teeth is swept too
+        'field = "gear_set.n_planets"\nvalues = [3, 7]\n'
+        '[[axes]]\nfield = "gear_set.sun_teeth"\nvalues = [19, 21]',
+        # draws cross the bound in their tails: those cases fail alone
+        'field = "mesh.backlash"\nrandom = {distribution = "normal", mean = 1e-5, std = 1e-4}',
     ],
+    ids=["a rule across swept fields", "random draws past a bound"],
 )
-def test_a_value_of_the_right_type_that_a_case_cannot_take_is_left_to_that_case(tmp_path, axis):
-    """Ranges and rules across fields fail their case alone (recorded with the reason), later."""
+def test_a_value_some_cases_cannot_take_is_left_to_those_cases(tmp_path, axes):
+    """Rules across fields may hold for some values of the other axes; random draws may cross a
+    bound in their tails: such cases fail alone (recorded with the reason), when they run."""
     spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(AXIS, axis))
-    assert len(cases(*load_spec(spec))) in (2, 3)
+    spec.write_text(_spec(AXIS, axes) + "[sampling]\nn = 4\n" if "random" in axes else _spec(AXIS, axes))
+    assert len(cases(*load_spec(spec))) == 4
 
 
 def test_every_channel_of_a_simulation_may_be_recorded():

@@ -163,9 +163,13 @@ def test_a_killed_worker_task_is_rescheduled_and_loses_no_case(tmp_path, cluster
 
 
 def test_failures_are_recorded_and_the_sweep_goes_on(tmp_path, on_cluster):
-    extra = '[[axes]]\nfield = "generator.inductance"\nvalues = [1.5e-3, -1.0, 1e-13]\n'
+    extra = (
+        '[[axes]]\nfield = "generator.inductance"\nvalues = [1.5e-3, 1e-13]\n'
+        '[[axes]]\nfield = "motor.kind"\nvalues = ["dc_motor", "torque"]\n'
+    )
     spec_path = write_spec(tmp_path, extra=extra, num=1)
-    # 1e-13 H with few allowed steps: the solver gives up (a diverging case); −1 H is invalid
+    # 1e-13 H with few allowed steps: the solver gives up (a diverging case); a torque drive under
+    # the speed controller breaks a rule across fields (invalid: the case fails when it runs)
     text = spec_path.read_text().replace(
         'set = {"solver.initial_state" = "operating_point"}',
         'set = {"solver.initial_state" = "operating_point", "solver.max_steps_per_chunk" = 10000}',
@@ -174,12 +178,13 @@ def test_failures_are_recorded_and_the_sweep_goes_on(tmp_path, on_cluster):
     out = tmp_path / "out"
     summary = sweep(spec_path, out, on_cluster)
     t = collect_table(out)
-    assert len(t) == 9 and summary.failed == 6 and len(summary.failures) == 6
-    bad = t[t["param.generator.inductance"] < 0]
-    assert (bad["status"] == "failed").all() and bad["reason"].str.contains("generator.inductance").all()
-    stiff = t[t["param.generator.inductance"] == 1e-13]
+    assert len(t) == 12 and summary.failed == 9 and len(summary.failures) == 9
+    bad = t[t["param.motor.kind"] == "torque"]
+    assert (bad["status"] == "failed").all() and bad["reason"].str.contains("motor.kind").all()
+    dc = t[t["param.motor.kind"] == "dc_motor"]
+    stiff = dc[dc["param.generator.inductance"] == 1e-13]
     assert (stiff["status"] == "failed").all() and stiff["reason"].str.contains("integration failed").all()
-    assert (t[t["param.generator.inductance"] == 1.5e-3]["status"] == "ok").all()
+    assert len(stiff) == 3 and (dc[dc["param.generator.inductance"] == 1.5e-3]["status"] == "ok").all()
 
 
 def test_a_case_that_kills_its_worker_fails_alone_and_a_retry_replaces_its_row(tmp_path, fragile_cluster):

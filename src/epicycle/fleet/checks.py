@@ -2,10 +2,11 @@
 
 * :func:`simulated_channel` — whether a name is a channel some simulation has (a spec's
   ``record.channels``);
-* :func:`value_problem` — the first value of a swept axis that no case could take for its type:
-  ``"6e7"`` for a stiffness, ``3.5`` or ``true`` for a tooth count, a word not among a field's
-  choices. A value out of its field's range (``-1`` H) is left to its case, as are the geometry
-  rules and the cross-field checks: that case fails alone, with its reason;
+* :func:`value_problem` — the first value of a swept axis that no case could take: a wrong type
+  (``"6e7"`` for a stiffness, ``3.5`` or ``true`` for a tooth count, a word not among a field's
+  choices) and, for listed values and grids, a value out of its field's range (``-1`` H, ``nan``)
+  or, when no other axis varies, against a rule across fields (a planet count the teeth cannot
+  assemble). A value that fails only with some values of the other axes fails those cases alone;
 * :func:`load_cases` — a folder's ``cases.json``, validated (a broken one is a one-line error).
 """
 
@@ -44,24 +45,41 @@ def simulated_channel(name: str) -> bool:
     return stem in per_planet and number.isdigit() and number[0] != "0" and int(number) <= most
 
 
-#: pydantic's errors of a value's type (besides every ``*_type``): what no case can take
+#: pydantic's errors of a value's type (besides every ``*_type``)
 TYPE_ERRORS = frozenset(
     {"int_from_float", "literal_error", "union_tag_invalid", "union_tag_not_found"}
     | {"extra_forbidden", "missing"}
 )
+#: pydantic's errors of a value outside its field's own range
+RANGE_ERRORS = frozenset(
+    {"greater_than", "greater_than_equal", "less_than", "less_than_equal", "finite_number"}
+    | {"too_short", "too_long"}
+)
 
 
-def value_problem(configured: Callable[[Any], dict[str, Any]], samples: list[tuple[str, Any]]) -> str | None:
-    """The first of ``samples`` (label, value) whose type no configuration takes, as
-    ``"label: field: message"``, or None. ``configured(value)`` is the base configuration's data
-    with the value set. A range or a rule across fields is not checked here (each case does)."""
+def value_problem(
+    configured: Callable[[Any], dict[str, Any]],
+    samples: list[tuple[str, Any]],
+    ranges: bool = True,
+    alone: bool = False,
+) -> str | None:
+    """The first of ``samples`` (label, value) that no case can take, as ``"label: field:
+    message"``, or None. ``configured(value)`` is the base configuration's data with the value set.
+
+    A wrong type is always a problem; a value out of its field's range when ``ranges`` (listed
+    values and grids: not the parameters of a random draw, whose tails may cross a bound); a rule
+    across fields only when the axis varies ``alone`` (with other axes the rule may hold for some
+    of their values: those cases fail alone, when they run)."""
     for label, value in samples:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", GeometryWarning)
                 Config.model_validate(configured(value))
         except ValidationError as err:
-            if any(e["type"].endswith("_type") or e["type"] in TYPE_ERRORS for e in err.errors()):
+            kinds = {e["type"] for e in err.errors()}
+            typed = any(k.endswith("_type") for k in kinds) or bool(kinds & TYPE_ERRORS)
+            ranged = ranges and bool(kinds & RANGE_ERRORS)
+            if typed or ranged or (ranges and alone):
                 return f"{label}: {format_validation_error(err)}"
     return None
 

@@ -352,11 +352,10 @@ def resolve(path: str | Path, relative_to: Path) -> Path:
 def load_spec(path: str | Path) -> tuple[SweepSpec, Config]:
     """Read and validate a sweep spec, and its base configuration; nothing runs yet.
 
-    The values of each axis are checked against the base configuration's types: a value of the
-    wrong type (``"6e7"`` for a stiffness, ``3.5`` for a tooth count, a word not among a field's
-    choices) is refused here, not by every case; a value out of range fails its case alone. A grid
-    over an integer field (tooth counts, ``n_planets``) gives integers, and must fall on whole
-    numbers.
+    The values of each axis are checked against the base configuration
+    (:func:`~epicycle.fleet.checks.value_problem`): a value no case can take (``"6e7"`` or ``-1``
+    for a stiffness, ``3.5`` for a tooth count) is refused here, not by every case. A grid over an
+    integer field (tooth counts, ``n_planets``) gives integers, and must fall on whole numbers.
 
     Raises
     ------
@@ -380,15 +379,15 @@ def load_spec(path: str | Path) -> tuple[SweepSpec, Config]:
             set_field(dumped, axis.field, None, check_only=True)
         except ConfigError as err:
             raise ConfigError(f"{path}: axes[{i}]: {err}") from None
-        axes.append(_typed_axis(axis, f"{path}: axes[{i}]", dumped))
+        axes.append(_typed_axis(axis, f"{path}: axes[{i}]", dumped, alone=len(spec.axes) == 1))
     if not any(a.random is not None for a in spec.axes) and spec.sampling.n != 1:
         raise ConfigError(f"{path}: sampling.n applies to random axes only")
     return spec.model_copy(update={"axes": axes}), base
 
 
-def _typed_axis(axis: AxisSpec, where: str, dumped: dict[str, Any]) -> AxisSpec:
+def _typed_axis(axis: AxisSpec, where: str, dumped: dict[str, Any], alone: bool) -> AxisSpec:
     """``axis`` with a grid over an integer field as its (integer) values; a ConfigError
-    ``where: …`` when a value of the axis has a type no case takes."""
+    ``where: …`` when a value of the axis fits no case (``alone``: the spec's only axis)."""
     node: Any = dumped
     for k in axis.field.split("."):
         node = node[int(k)] if isinstance(node, list) else node[k]
@@ -407,9 +406,10 @@ def _typed_axis(axis: AxisSpec, where: str, dumped: dict[str, Any]) -> AxisSpec:
     r = axis.random
     if axis.values is not None:
         samples = [(f"values[{j}]", v) for j, v in enumerate(axis.values)]
-    elif axis.grid is not None:
+    elif axis.grid is not None:  # a range holds at both ends or fails at one; a rule: every point
         pts = axis.deterministic()
-        samples = [("grid.start", pts[0]), ("grid.stop", pts[-1])]
+        ends = [("grid.start", pts[0]), ("grid.stop", pts[-1])]
+        samples = ends + ([(f"grid point {p:g}", p) for p in pts[1:-1]] if alone else [])
     elif r.distribution == "choice":
         samples = [(f"random.values[{j}]", v) for j, v in enumerate(r.values)]
     else:
@@ -421,7 +421,7 @@ def _typed_axis(axis: AxisSpec, where: str, dumped: dict[str, Any]) -> AxisSpec:
         set_field(data, axis.field, value)
         return data
 
-    problem = value_problem(configured, samples)
+    problem = value_problem(configured, samples, ranges=r is None or r.distribution == "choice", alone=alone)
     if problem is not None:
         raise ConfigError(f"{where}.{problem}")
     return axis
