@@ -92,6 +92,7 @@ FLAGS = {
     "snrs": "--snr",
     "realizations": "--realizations",
     "n_sizes": "--sizes",
+    "baseline": "--baseline",
 }
 
 
