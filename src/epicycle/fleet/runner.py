@@ -301,7 +301,7 @@ def fleet_diagnose(
         preset = "paper"           # or config = "gearbox.toml"
         set = {"solver.initial_state" = "operating_point"}
         false_alarm_rate = 0.01
-        planet1_angle_deg = 0.0    # recorded carrier angle at which planet 1 is at the reference
+        planet1_angle_deg = 0.0    # carrier angle at which planet 1 is at the reference (optional)
         channels = ["motor_current", "generator_current"]
         [[records]]
         file = "turbine-07.parquet"

@@ -31,6 +31,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from epicycle.config import Config, format_validation_error, load_config, load_preset
+from epicycle.config.limits import MAX_SWEEP_CASES
 from epicycle.errors import ConfigError
 from epicycle.fleet.checks import simulated_channel, value_problem
 
@@ -86,6 +87,11 @@ class GridSpec(_Spec):
     def _log(self) -> GridSpec:
         if self.log and (self.start <= 0 or self.stop <= 0):
             raise ValueError("a log grid needs start and stop > 0")
+        if self.num > MAX_SWEEP_CASES:  # refused before its points are made
+            raise ValueError(
+                f"a grid of {self.num:,} points: a sweep holds at most {MAX_SWEEP_CASES:,} cases "
+                "(epicycle.config.limits)"
+            )
         return self
 
 
@@ -214,7 +220,7 @@ class RecordDefaults(_Spec):
     config: str | None = None
     set: dict[str, Any] = Field(default_factory=dict)
     false_alarm_rate: Annotated[float, Field(gt=0, lt=0.5)] = 0.01
-    planet1_angle_deg: float = 0.0
+    planet1_angle_deg: float | None = None
     channels: list[str] | None = None
     time_column: str | None = None
     fs: Annotated[float, Field(gt=0)] | None = None
