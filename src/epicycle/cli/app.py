@@ -80,6 +80,7 @@ FLAGS = {
     "fs": "--fs",
     "start": "--start",
     "workers": "--workers",
+    "scheduler": "--scheduler",
     "speed_range": "--speed-range",
     "harmonics": "--harmonics",
     "kind": "--kind",
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():  # restores showwarning and the filters on exit
             warnings.showwarning = _show_warning
             warnings.simplefilter("default", GeometryWarning)  # each distinct warning once per run
-            app(args=argv, standalone_mode=False, prog_name="epicycle")
+            status = app(args=argv, standalone_mode=False, prog_name="epicycle")
     except SolverError as e:
         err.print(escape(error_line(e)))
         return 1
@@ -156,7 +157,8 @@ def main(argv: list[str] | None = None) -> int:
         logger.removeHandler(handler)
         logger.setLevel(level)
         logger.propagate = propagate
-    return 0
+    # a command's typer.Exit(code) comes back as the return value when not standalone
+    return status if type(status) is int else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

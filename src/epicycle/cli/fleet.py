@@ -38,16 +38,23 @@ def print_fleet_summary(summary, what: str) -> None:
     out.print(t)
     for case_id, reason in summary.failures[:10]:
         out.print(f"failed {case_id}: {reason}")
+
+
+def exit_if_interrupted(summary) -> None:
+    """After the summary of an interrupted run (Ctrl-C): one line and exit status 130."""
     if summary.interrupted:
-        out.print("interrupted: re-run the same command to finish the remaining cases")
+        err.print(
+            f"error: interrupted: {summary.remaining} of {summary.total} cases remain; "
+            "re-run the same command to finish them"
+        )
+        raise typer.Exit(130)
 
 
 def _options(workers: int, **kw):
-    from epicycle.errors import ConfigError
+    """The run options; ``--workers`` and ``--scheduler`` are checked here (RunOptions names them),
+    before any input is read."""
     from epicycle.fleet import RunOptions
 
-    if workers < 1:
-        raise ConfigError(f"--workers must be ≥ 1 (got {workers})")
     return RunOptions(workers=workers, **kw)
 
 
@@ -71,8 +78,9 @@ def sweep_run(
         close()
     if as_json:
         sys.stdout.write(summary.to_json() + "\n")
-        return
-    print_fleet_summary(summary, f"sweep {spec}")
+    else:
+        print_fleet_summary(summary, f"sweep {spec}")
+    exit_if_interrupted(summary)
 
 
 def sweep_status(
@@ -140,3 +148,4 @@ def fleet_diagnose_cmd(
     options = _options(workers, scheduler=scheduler, retry_failed=retry_failed)
     summary = fleet_diagnose(manifest, out_dir, options)
     print_fleet_summary(summary, f"fleet {manifest}")
+    exit_if_interrupted(summary)

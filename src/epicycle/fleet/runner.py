@@ -8,7 +8,10 @@ function (``epicycle`` must be installed on the workers); the worker writes the 
 
 * the client never holds signals — its memory stays flat whatever the number of cases;
 * an interrupted run (Ctrl-C, a killed client, ``stop_after``) loses no finished case and leaves
-  no half-written file; re-running the same command skips every case that has a row;
+  no half-written file; re-running the same command skips every case that has a row; the summary
+  counts the rows on disk when the run ends, also those whose task finished unseen by the client;
+* a scheduler given by address is checked before anything is written: a malformed address, or
+  one where no scheduler answers within :data:`CONNECT_TIMEOUT_S`, is a ``ConfigError``;
 * a case whose parameters are invalid or whose solver diverges is recorded as ``failed`` with the
   reason and the others go on. So is a case that kills its worker process (out of memory, a crash)
   once dask gives it up (``KilledWorker``); its batch neighbours run again, one per task.
@@ -19,10 +22,11 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import os
 import time
 import uuid
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -31,10 +35,11 @@ from epicycle.fleet.cases import case_task, cases, record_tasks
 from epicycle.fleet.spec import load_manifest, load_spec
 from epicycle.fleet.store import (
     base_row,
+    case_ids,
     claim,
-    finished,
     recorded,
     remove_stale_temporaries,
+    row_stamps,
     short,
     write_cases,
     write_row,
@@ -55,6 +60,72 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THRE
 
 #: How long the embedded cluster waits for its nanny to bring a killed worker back (see connect).
 KEEP_LOST_WORKERS = "1 day"
+
+#: How long (s) a scheduler given by address has to answer before the run is refused.
+CONNECT_TIMEOUT_S = 5.0
+
+#: Worker processes of the embedded cluster, at most, per core (one case holds one core).
+WORKERS_PER_CORE = 4
+
+
+def max_workers() -> int:
+    """The most worker processes the embedded cluster starts: :data:`WORKERS_PER_CORE` per core."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+#: The address schemes whose addresses are ``HOST:PORT``, checked as such.
+HOST_PORT_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def check_address(address: object) -> str:
+    """``address`` if it is a dask scheduler address (``tcp://HOST:PORT``, ``tls://…``, or
+    ``HOST:PORT``), as dask.distributed parses it; nothing is contacted.
+
+    Raises
+    ------
+    ConfigError
+        A malformed address (``parameter="scheduler"``): no port, a port that is not a number or
+        out of range, an unknown scheme, no host, blanks.
+
+    Examples
+    --------
+    >>> check_address("tcp://10.0.0.5:8786")
+    'tcp://10.0.0.5:8786'
+    >>> try:
+    ...     check_address("tcp://head:port")
+    ... except ConfigError as err:
+    ...     print(err)
+    'tcp://head:port' is not a scheduler address (the port is not a number); expected like tcp://HOST:8786
+    """
+    from distributed.comm.addressing import get_address_host_port, parse_address
+    from distributed.comm.registry import get_backend
+
+    def bad(why: str) -> ConfigError:
+        return ConfigError(
+            f"{address!r} is not a scheduler address ({why}); expected like tcp://HOST:8786",
+            parameter="scheduler",
+        )
+
+    if not isinstance(address, str) or not address.strip():
+        raise bad("empty" if isinstance(address, str) else f"a {type(address).__name__}, not text")
+    if any(c.isspace() for c in address):
+        raise bad("it contains blanks")
+    try:
+        scheme, _ = parse_address(address)
+        get_backend(scheme)
+    except (ValueError, TypeError) as err:
+        raise bad(str(err)) from None
+    if scheme not in HOST_PORT_SCHEMES:  # ucx, inproc: dask's connection will tell
+        return address
+    try:
+        host, port = get_address_host_port(address)
+    except (ValueError, TypeError) as err:
+        raise bad("the port is not a number" if "int()" in str(err) else str(err)) from None
+    if not host:
+        raise bad("no host")
+    if not 0 < port < 65536:
+        raise bad(f"port {port} outside 1…65535")
+    return address
 
 
 @dataclass(frozen=True)
@@ -91,7 +162,15 @@ class RunOptions:
         for name in ("workers", "stop_after", "batch"):
             value = getattr(self, name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-                raise ConfigError(f"{name} must be an integer ≥ 1 (got {value!r})")
+                raise ConfigError(f"{name} must be an integer ≥ 1 (got {value!r})", parameter=name)
+        if self.workers > max_workers():
+            raise ConfigError(
+                f"workers = {self.workers}: more than {WORKERS_PER_CORE} per core of this machine "
+                f"({max_workers()}); for more, start a dask cluster and give its scheduler address",
+                parameter="workers",
+            )
+        if self.scheduler is not None:
+            check_address(self.scheduler)
 
 
 def local_cluster(workers: int):
@@ -122,7 +201,7 @@ def connect(options: RunOptions) -> Iterator[Any]:
         yield options.client
         return
     if options.scheduler:
-        with Client(options.scheduler, timeout="20s") as client:
+        with scheduler_client(options.scheduler) as client:
             yield client
         return
     import dask
@@ -138,6 +217,38 @@ def connect(options: RunOptions) -> Iterator[Any]:
                 yield client
         finally:
             cluster.close()
+
+
+@contextlib.contextmanager
+def scheduler_client(address: str) -> Iterator[Any]:
+    """A client of the scheduler at ``address`` (closed on exit); a scheduler that does not answer
+    within :data:`CONNECT_TIMEOUT_S` is a :class:`ConfigError` (``parameter="scheduler"``).
+    TLS and the rest of the security settings come from dask's configuration, as for any client."""
+    from distributed import Client
+
+    timeout = CONNECT_TIMEOUT_S
+    try:
+        client = Client(check_address(address), timeout=f"{timeout}s")
+    except Exception as err:  # unreachable, refused, not a dask scheduler, a TLS mismatch
+        reason = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        why = "" if reason.startswith("Timed out") else f" ({reason})"
+        raise ConfigError(
+            f"no dask scheduler answers at {address} within {timeout:g} s{why}", parameter="scheduler"
+        ) from None
+    with client:
+        yield client
+
+
+@contextlib.contextmanager
+def reached(options: RunOptions) -> Iterator[RunOptions]:
+    """``options`` with the scheduler they name already connected (so that an unreachable one is
+    refused before anything is written); the same options when they hold a client or ask for the
+    embedded cluster (started only when there is a case to run)."""
+    if options.client is not None or not options.scheduler:
+        yield options
+        return
+    with scheduler_client(options.scheduler) as client:
+        yield replace(options, client=client)
 
 
 class _Tally:
@@ -162,10 +273,21 @@ class _Tally:
                 left = self.todo - self.done - self.failed
                 self.progress(self.done, self.failed, left, time.perf_counter() - self.t0)
 
-    def summary(self, total: int, skipped: int, interrupted: bool) -> SweepSummary:
+    def summary(
+        self, total: int, skipped: int, interrupted: bool, on_disk: tuple[set[str], set[str]], out_dir: Path
+    ) -> SweepSummary:
+        """The summary, counted from the rows on disk (``on_disk``: the cases of this invocation
+        with an ok row, with a new failed row): after an interrupt, tasks the client did not hear
+        from may have written theirs."""
+        done, failed = on_disk
+        seen = {case_id for case_id, _ in self.failures}
+        failures = [f for f in self.failures if f[0] in failed]
+        for case_id in sorted(failed - seen):
+            row = recorded(out_dir, case_id)
+            failures.append((case_id, row["reason"] if row else ""))
         wall = time.perf_counter() - self.t0
         return SweepSummary(
-            total, skipped, self.done, self.failed, interrupted, wall, tuple(self.times), tuple(self.failures)
+            total, skipped, len(done), len(failed), interrupted, wall, tuple(self.times), tuple(failures)
         )
 
 
@@ -254,14 +376,24 @@ def execute(
     out_dir = Path(out_dir)
     (out_dir / "cases").mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out_dir)
-    skip = finished(out_dir, options.retry_failed)
+    before = case_ids(out_dir)
+    skip = before["ok"] if options.retry_failed else before["ok"] | before["failed"]
     todo = [t for t in tasks if t["id"] not in skip]
+    ids = {t["id"] for t in todo}
+    stamps = row_stamps(out_dir, ids & before["failed"], "failed")  # failed rows a retry may rewrite
     tally = _Tally(len(todo), options.progress)
     interrupted = False
     if todo:
-        with connect(options) as client:
-            interrupted = _run(client, todo, fn, out_dir, options, tally)
-    return tally.summary(len(tasks), len(tasks) - len(todo), interrupted)
+        try:
+            with connect(options) as client:
+                interrupted = _run(client, todo, fn, out_dir, options, tally)
+        except KeyboardInterrupt:  # while the embedded cluster starts or closes
+            interrupted = True
+    after = case_ids(out_dir)
+    now = row_stamps(out_dir, ids & after["failed"], "failed")
+    failed = {i for i, stamp in now.items() if stamps.get(i) != stamp}
+    on_disk = (ids & after["ok"], failed)
+    return tally.summary(len(tasks), len(tasks) - len(todo), interrupted, on_disk, out_dir)
 
 
 def sweep(
@@ -285,13 +417,18 @@ def sweep(
     spec, base = load_spec(spec_path)
     all_cases = cases(spec, base)
     out = Path(out_dir)
-    claim(out, Path(spec_path).read_text("utf-8"))
-    write_cases(out, [{"id": c.id, "params": c.params} for c in all_cases])
-    return execute([case_task(c, spec, out) for c in all_cases], task_fn, out, options)
+    with reached(options or RunOptions()) as opts:
+        claim(out, Path(spec_path).read_text("utf-8"))
+        write_cases(out, [{"id": c.id, "params": c.params} for c in all_cases])
+        return execute([case_task(c, spec, out) for c in all_cases], task_fn, out, opts)
 
 
 def fleet_diagnose(
-    manifest: str | Path, out_dir: str | Path, options: RunOptions | None = None
+    manifest: str | Path,
+    out_dir: str | Path,
+    options: RunOptions | None = None,
+    *,
+    task_fn: TaskFn = run_record,
 ) -> SweepSummary:
     """Diagnose every record of a manifest on the cluster, resumably (one row per record).
 
@@ -315,5 +452,6 @@ def fleet_diagnose(
     manifest = Path(manifest)
     tasks = record_tasks(load_manifest(manifest), manifest.parent, out_dir)
     out = Path(out_dir)
-    write_cases(out, [{"id": t["id"], "params": {"file": t["file"]}} for t in tasks])
-    return execute(tasks, run_record, out, options)
+    with reached(options or RunOptions()) as opts:
+        write_cases(out, [{"id": t["id"], "params": {"file": t["file"]}} for t in tasks])
+        return execute(tasks, task_fn, out, opts)

@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from pathlib import Path
@@ -147,6 +148,30 @@ class AxisSpec(_Spec):
         pts = np.geomspace(g.start, g.stop, g.num) if g.log else np.linspace(g.start, g.stop, g.num)
         return pts.tolist()
 
+    @model_validator(mode="after")
+    def _distinct(self) -> AxisSpec:
+        """Every value of a list or grid axis once: a value given twice (``start = stop`` in a grid,
+        ``nan`` twice) would be one case counted as two."""
+        if self.grid is not None:
+            g = self.grid
+            pts = np.geomspace(g.start, g.stop, g.num) if g.log else np.linspace(g.start, g.stop, g.num)
+            same = np.flatnonzero(np.diff(pts) == 0)  # a grid is monotonic: repeats are neighbours
+            if same.size:
+                raise ValueError(f"axis {self.field!r}: the grid gives {float(pts[same[0]])!r} twice")
+        elif self.values is not None:
+            seen, keys = set(), set()
+            for v in self.values:
+                key = json.dumps(v, sort_keys=True, default=str)  # nan equals nan here
+                try:
+                    twice = v in seen
+                    seen.add(v)
+                except TypeError:  # a list or table value: by its text
+                    twice = False
+                if twice or key in keys:
+                    raise ValueError(f"axis {self.field!r}: the values give {v!r} twice (each is one case)")
+                keys.add(key)
+        return self
+
 
 class RecordSpec(_Spec):
     """What each case records: summary statistics of channels, indicators, the full signals."""
@@ -172,6 +197,14 @@ class SweepSpec(_Spec):
     axes: Annotated[list[AxisSpec], Field(min_length=1)]
     record: RecordSpec = RecordSpec()
     sampling: SamplingSpec = SamplingSpec()
+
+    @model_validator(mode="after")
+    def _one_axis_per_field(self) -> SweepSpec:
+        fields = [a.field for a in self.axes]
+        for i, f in enumerate(fields):
+            if f in fields[:i]:
+                raise ValueError(f"axes: field {f!r} is swept by two axes (the later would override)")
+        return self
 
 
 # ---------------------------------------------------------------------------- fleet manifest

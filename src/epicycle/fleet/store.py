@@ -76,6 +76,19 @@ def case_ids(out_dir: Path) -> dict[str, set[str]]:
     return ids
 
 
+def row_stamps(out_dir: Path, ids: set[str], status: str) -> dict[str, tuple[int, int]]:
+    """The (inode, modification time in ns) of the rows of the cases ``ids`` that have one in the
+    ``status`` partition: a row written again since (a renamed temporary file) has another."""
+    stamps = {}
+    for case_id in ids:
+        try:
+            st = row_path(out_dir, case_id, status).stat()
+        except FileNotFoundError:
+            continue
+        stamps[case_id] = (st.st_ino, st.st_mtime_ns)
+    return stamps
+
+
 def finished(out_dir: Path, retry_failed: bool = False) -> set[str]:
     """The cases a run skips: those with a row (only the ``ok`` ones when retrying failures)."""
     ids = case_ids(out_dir)
