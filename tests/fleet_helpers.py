@@ -82,3 +82,64 @@ def gated_run_case(task):
     if not Event(ins["event"]).wait(timeout=300):  # a safety net only: the test sets it
         raise RuntimeError("the gate was never opened")
     return {"case_id": task["id"], "status": "failed", "reason": "gated", "wall_time_s": 0.0}
+
+
+def _held(fn, task):
+    """``fn(task)`` in one of the slots ``open + held`` (claimed in turn by the tasks that start,
+    whatever their order): the ``open`` first ones run and return; the ``held`` next ones write
+    their row, mark ``held-<slot>`` and wait for the dask event ``event`` before returning (tasks
+    that finished unseen by the client); a task finding every slot taken waits for the event and
+    returns without running. With as many held slots as worker threads, what is on disk when the
+    test acts is decided before the run: ``open + held`` rows, the held ones unseen."""
+    from distributed import Event
+
+    ins = _instructions(task)
+    folder = Path(task["out_dir"]).parent
+    slot = None
+    for i in range(ins["open"] + ins["held"]):
+        try:
+            os.close(os.open(folder / f"slot-{i}", os.O_CREAT | os.O_EXCL))
+        except FileExistsError:
+            continue
+        slot = i
+        break
+    gate = Event(ins["event"])
+    if slot is None:
+        gate.wait(timeout=300)  # a safety net only: the test sets it
+        return {"case_id": task["id"], "status": "failed", "reason": "gated", "wall_time_s": 0.0}
+    result = fn(task)
+    if slot >= ins["open"]:
+        (folder / f"held-{slot}").touch()
+        gate.wait(timeout=300)
+    return result
+
+
+def held_run_case(task):
+    """``run_case`` under :func:`_held`."""
+    return _held(run_case, task)
+
+
+def quick_record(task):
+    """A fleet task that writes an ok row without diagnosing (the runner's bookkeeping only)."""
+    from epicycle.fleet.store import base_row, short, write_row
+
+    row = {**base_row(task), "diagnosis_status": "not run", "wall_time_s": 0.0}
+    write_row(Path(task["out_dir"]), row)
+    return short(row)
+
+
+def held_run_record(task):
+    """:func:`quick_record` under :func:`_held`."""
+    return _held(quick_record, task)
+
+
+def held_cli(argv: list[str]) -> int:
+    """``epicycle ARGV`` (in a process of its own) with the sweep's and the fleet's tasks run
+    under :func:`_held`."""
+    import epicycle.fleet as fleet
+    from epicycle.cli.app import main
+
+    sweep, diagnose = fleet.sweep, fleet.fleet_diagnose
+    fleet.sweep = lambda *a, **k: sweep(*a, task_fn=held_run_case, **k)
+    fleet.fleet_diagnose = lambda *a, **k: diagnose(*a, task_fn=held_run_record, **k)
+    return main(argv)

@@ -1,21 +1,29 @@
 """Sweeps and fleet diagnosis on a real dask LocalCluster of worker processes (loopback).
 
 What a worker does when it matters (kill itself, wait) is decided before the sweep starts by the
-task functions of ``fleet_helpers``: no test depends on when something happens.
+task functions of ``fleet_helpers``: no test depends on when something happens. The clients that
+are interrupted (SIGINT) or killed (SIGKILL) run in processes of their own, on this module's
+cluster, and are counted by the rows on disk.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
+import time
 import uuid
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 from fleet_helpers import gated_run_case, give_instructions, kill_worker_on_victim, write_spec
 
+import epicycle
 from epicycle.cli.app import main
 from epicycle.fleet import (
     RunOptions,
@@ -32,6 +40,8 @@ from epicycle.fleet import (
 )
 from epicycle.fleet.runner import KEEP_LOST_WORKERS
 from epicycle.fleet.store import case_ids
+
+TESTS = Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -234,3 +244,135 @@ def test_fleet_diagnose(tmp_path, on_cluster):
     assert "file not found" in t.loc[str(tmp_path / "missing.parquet"), "reason"]
     again = fleet_diagnose(manifest, out, on_cluster)
     assert again.skipped == 3 and again.done == 0
+
+
+# ---------------------------------------------------------------------------- interrupted, killed
+def test_the_embedded_cluster_listens_on_loopback_only(cluster):
+    import psutil
+
+    assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+    assert cluster.dashboard_link.startswith("http://127.0.0.1:")
+    for nanny in cluster.workers.values():
+        assert nanny.address.startswith("tcp://127.0.0.1:")
+        assert nanny.worker_address.startswith("tcp://127.0.0.1:")
+    # every socket this process and its worker processes listen on: loopback only
+    processes = [psutil.Process(), *psutil.Process().children(recursive=True)]
+    hosts = {
+        c.laddr.ip for p in processes for c in p.net_connections("inet") if c.status == psutil.CONN_LISTEN
+    }
+    assert hosts == {"127.0.0.1"}
+
+
+def _client(argv: list[str], cwd: Path) -> subprocess.Popen:
+    """``epicycle ARGV`` in a process of its own, its tasks under ``fleet_helpers._held``."""
+    driver = f"import sys; sys.path.insert(0, {str(TESTS)!r}); import fleet_helpers; "
+    driver += "sys.exit(fleet_helpers.held_cli(sys.argv[1:]))"
+    env = {**os.environ, "PYTHONPATH": str(Path(epicycle.__file__).resolve().parents[1])}
+    return subprocess.Popen(
+        [sys.executable, "-c", driver, *argv],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for(paths: list[Path], proc: subprocess.Popen, limit_s: float = 240.0) -> None:
+    """Until every path exists (a safety limit only; fails early if the client has ended)."""
+    deadline = time.monotonic() + limit_s
+    while not all(p.exists() for p in paths):
+        if proc.poll() is not None:
+            pytest.fail(f"the client ended early ({proc.returncode}): {proc.communicate()[1][-2000:]}")
+        assert time.monotonic() < deadline, f"never appeared: {[p for p in paths if not p.exists()]}"
+        time.sleep(0.05)
+
+
+def _held_run(tmp_path: Path, cluster, argv: list[str], out: Path) -> tuple[subprocess.Popen, str]:
+    """Start the client; return once three rows are on disk: one whose task returned, two whose
+    tasks wrote their rows and hold both worker threads (unseen by the client)."""
+    event = f"gate-{uuid.uuid4().hex}"
+    give_instructions(out, open=1, held=2, event=event)
+    proc = _client([*argv, "--scheduler", cluster.scheduler_address], tmp_path)
+    _wait_for([tmp_path / "slot-0", tmp_path / "held-1", tmp_path / "held-2"], proc)
+    return proc, event
+
+
+def _release(cluster, event: str) -> None:
+    from distributed import Client, Event
+
+    with Client(cluster.scheduler_address) as client:
+        Event(event, client=client).set()
+
+
+def _ended(proc: subprocess.Popen) -> tuple[str, str]:
+    try:
+        return proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+
+
+def test_ctrl_c_exits_130_with_the_rows_on_disk_counted_and_a_rerun_completes(tmp_path, cluster):
+    spec = write_spec(tmp_path, duration=0.3)  # 6 cases
+    out = tmp_path / "out"
+    proc, event = _held_run(tmp_path, cluster, ["sweep", "run", str(spec), "--out", str(out), "--json"], out)
+    try:
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = _ended(proc)
+    finally:
+        _release(cluster, event)
+    # before: exit 0, and "done" counted what the client had heard of (at most 1 of the 3 rows)
+    assert proc.returncode == 130, stderr[-2000:]
+    summary = SweepSummary.from_dict(json.loads(stdout))
+    assert summary.interrupted and (summary.done, summary.failed, summary.remaining) == (3, 0, 3)
+    assert status(out) == {"total": 6, "ok": 3, "failed": 0, "remaining": 3}
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert errors == ["error: interrupted: 3 of 6 cases remain; re-run the same command to finish them"]
+    assert "Traceback" not in stderr
+    again = sweep(spec, out, RunOptions(scheduler=cluster.scheduler_address))
+    assert (again.skipped, again.done, again.failed, again.remaining) == (3, 3, 0, 0)
+    rows = collect_table(out)
+    assert len(rows) == 6 and rows["case_id"].is_unique and (rows["status"] == "ok").all()
+
+
+def test_a_killed_client_loses_and_duplicates_nothing(tmp_path, cluster):
+    spec = write_spec(tmp_path, duration=0.3)
+    out = tmp_path / "out"
+    proc, event = _held_run(tmp_path, cluster, ["sweep", "run", str(spec), "--out", str(out)], out)
+    try:
+        proc.send_signal(signal.SIGKILL)
+        _ended(proc)
+    finally:
+        _release(cluster, event)
+    assert proc.returncode == -signal.SIGKILL
+    assert status(out) == {"total": 6, "ok": 3, "failed": 0, "remaining": 3}
+    again = sweep(spec, out, RunOptions(scheduler=cluster.scheduler_address))
+    assert (again.skipped, again.done, again.remaining) == (3, 3, 0)
+    rows = collect_table(out)
+    assert len(rows) == 6 and rows["case_id"].is_unique
+    assert not list((out / "cases").rglob(".*tmp"))
+
+
+def test_ctrl_c_to_a_fleet_diagnosis_exits_130_and_counts_its_rows(tmp_path, cluster):
+    from epicycle import load_preset, simulate
+
+    record = simulate(load_preset("paper", {"solver.initial_state": "operating_point"}), 0.3, 1000.0)
+    names = [f"turbine-{i}.parquet" for i in range(5)]
+    for name in names:
+        record.save(tmp_path / name)
+    manifest = tmp_path / "fleet.toml"
+    manifest.write_text(
+        '[defaults]\npreset = "paper"\n' + "".join(f'[[records]]\nfile = "{n}"\n' for n in names)
+    )
+    out = tmp_path / "fleet"
+    proc, event = _held_run(tmp_path, cluster, ["fleet", "diagnose", str(manifest), "--out", str(out)], out)
+    try:
+        proc.send_signal(signal.SIGINT)
+        _, stderr = _ended(proc)
+    finally:
+        _release(cluster, event)
+    assert proc.returncode == 130, stderr[-2000:]
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert errors == ["error: interrupted: 2 of 5 cases remain; re-run the same command to finish them"]
+    assert status(out) == {"total": 5, "ok": 3, "failed": 0, "remaining": 2}

@@ -219,22 +219,63 @@ def connect(options: RunOptions) -> Iterator[Any]:
             cluster.close()
 
 
+def probe_scheduler(address: str, timeout: float) -> None:
+    """Connect to ``address`` and complete dask's handshake, within ``timeout`` s in all (dask's own
+    connect bounds the connection, not the handshake: a port that accepts and stays silent would
+    hold a client forever). Runs in a thread of its own, so also under a running event loop.
+
+    Raises
+    ------
+    ConfigError
+        Nothing answered as dask does in time, or the connection failed (``parameter="scheduler"``).
+    """
+    import asyncio
+    import threading
+
+    from distributed.comm import connect as dask_connect
+    from distributed.security import Security
+
+    args = Security().get_connection_args("client")  # TLS as dask's configuration sets it
+    failure: list[BaseException] = []
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(dask_connect(address, timeout=timeout, **args), timeout)
+        await comm.close()
+
+    def attempt() -> None:
+        try:
+            asyncio.run(handshake())
+        except BaseException as err:
+            failure.append(err)
+
+    thread = threading.Thread(target=attempt, name="epicycle-scheduler-probe", daemon=True)
+    thread.start()
+    thread.join(timeout + 2.0)
+    if thread.is_alive() or failure:
+        err = failure[0] if failure else TimeoutError()
+        reason = (str(err).strip().splitlines() or [""])[0]
+        timed_out = isinstance(err, TimeoutError) or reason.startswith("Timed out")
+        why = "" if timed_out else f" ({type(err).__name__}: {reason[:160]})".replace(": )", ")")
+        raise ConfigError(
+            f"no dask scheduler answers at {address} within {timeout:g} s{why}", parameter="scheduler"
+        )
+
+
 @contextlib.contextmanager
 def scheduler_client(address: str) -> Iterator[Any]:
     """A client of the scheduler at ``address`` (closed on exit); a scheduler that does not answer
-    within :data:`CONNECT_TIMEOUT_S` is a :class:`ConfigError` (``parameter="scheduler"``).
-    TLS and the rest of the security settings come from dask's configuration, as for any client."""
+    within :data:`CONNECT_TIMEOUT_S` is a :class:`ConfigError` (``parameter="scheduler"``, see
+    :func:`probe_scheduler`). TLS and the rest of the security settings come from dask's
+    configuration, as for any client."""
     from distributed import Client
 
     timeout = CONNECT_TIMEOUT_S
+    probe_scheduler(check_address(address), timeout)
     try:
-        client = Client(check_address(address), timeout=f"{timeout}s")
-    except Exception as err:  # unreachable, refused, not a dask scheduler, a TLS mismatch
+        client = Client(address, timeout=f"{timeout}s")
+    except Exception as err:  # it answered the probe but not as a scheduler
         reason = (str(err).strip().splitlines() or [type(err).__name__])[0]
-        why = "" if reason.startswith("Timed out") else f" ({reason})"
-        raise ConfigError(
-            f"no dask scheduler answers at {address} within {timeout:g} s{why}", parameter="scheduler"
-        ) from None
+        raise ConfigError(f"{address}: not a dask scheduler ({reason})", parameter="scheduler") from None
     with client:
         yield client
 
