@@ -18,7 +18,7 @@ from bad_input import refused
 
 from epicycle.cli.app import main
 from epicycle.errors import ConfigError
-from epicycle.fleet import RunOptions, SweepSummary, runner, status
+from epicycle.fleet import RunOptions, SweepSummary, runner, scheduler, status
 from epicycle.fleet.store import claim, write_cases, write_row
 
 SPEC = """\
@@ -89,7 +89,7 @@ def test_the_sweep_shortcut_refuses_a_malformed_address(capsys, folder):
 
 @pytest.fixture
 def quick_timeout(monkeypatch):
-    monkeypatch.setattr(runner, "CONNECT_TIMEOUT_S", 0.3)
+    monkeypatch.setattr(scheduler, "CONNECT_TIMEOUT_S", 0.3)
 
 
 @pytest.fixture
@@ -127,8 +127,9 @@ def test_tls_without_certificates_is_refused_with_the_reason(capsys, folder, qui
 
 def test_run_options_check_the_address_and_the_workers():
     assert RunOptions(scheduler="tcp://10.1.2.3:8786").scheduler == "tcp://10.1.2.3:8786"
-    assert RunOptions(scheduler="10.1.2.3:8786", workers=runner.max_workers()).workers == runner.max_workers()
-    for kw in ({"scheduler": 8786}, {"scheduler": " tcp://h:1"}, {"workers": True}, {"workers": 2.0}):
+    most = scheduler.max_workers()
+    assert RunOptions(scheduler="10.1.2.3:8786", workers=most).workers == most
+    for kw in ({"scheduler": 8786}, {"scheduler": " tcp://h:1"}, {"workers": True}, {"workers": most + 1}):
         with pytest.raises(ConfigError) as info:
             RunOptions(**kw)
         assert info.value.parameter == next(iter(kw))

@@ -190,6 +190,9 @@ def test_failures_are_recorded_and_the_sweep_goes_on(tmp_path, on_cluster):
     stiff = t[t["param.generator.inductance"] == 1e-13]
     assert (stiff["status"] == "failed").all() and stiff["reason"].str.contains("integration failed").all()
     assert (t[t["param.generator.inductance"] == 1.5e-3]["status"] == "ok").all()
+    # a retry that fails again writes the rows anew: counted as failed by this run, not remaining
+    again = sweep(spec_path, out, replace(on_cluster, retry_failed=True))
+    assert (again.skipped, again.done, again.failed, again.remaining) == (3, 0, 6, 0)
 
 
 def test_a_case_that_kills_its_worker_fails_alone_and_a_retry_replaces_its_row(tmp_path, fragile_cluster):

@@ -4,6 +4,7 @@
 * :mod:`~epicycle.fleet.cases` — the cases of a spec and the records of a manifest, named by hash;
 * :mod:`~epicycle.fleet.store` — the output folder: one row file per case, status, collection;
 * :mod:`~epicycle.fleet.tasks` — what runs on a worker (and its dask preload, ``dask_setup``);
+* :mod:`~epicycle.fleet.scheduler` — a scheduler given by address: parsed, then reached in 5 s;
 * :mod:`~epicycle.fleet.runner` — the dask driver (:func:`sweep`, :func:`fleet_diagnose`,
   :class:`RunOptions`);
 * :mod:`~epicycle.fleet.summary` — :class:`SweepSummary` (a :class:`~epicycle.results.Result`)

@@ -11,7 +11,8 @@ function (``epicycle`` must be installed on the workers); the worker writes the 
   no half-written file; re-running the same command skips every case that has a row; the summary
   counts the rows on disk when the run ends, also those whose task finished unseen by the client;
 * a scheduler given by address is checked before anything is written: a malformed address, or
-  one where no scheduler answers within :data:`CONNECT_TIMEOUT_S`, is a ``ConfigError``;
+  one where no scheduler answers within
+  :data:`~epicycle.fleet.scheduler.CONNECT_TIMEOUT_S`, is a ``ConfigError``;
 * a case whose parameters are invalid or whose solver diverges is recorded as ``failed`` with the
   reason and the others go on. So is a case that kills its worker process (out of memory, a crash)
   once dask gives it up (``KilledWorker``); its batch neighbours run again, one per task.
@@ -22,7 +23,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-import os
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -32,6 +32,7 @@ from typing import Any
 
 from epicycle.errors import ConfigError
 from epicycle.fleet.cases import case_task, cases, record_tasks
+from epicycle.fleet.scheduler import WORKERS_PER_CORE, check_address, max_workers, scheduler_client
 from epicycle.fleet.spec import load_manifest, load_spec
 from epicycle.fleet.store import (
     base_row,
@@ -60,72 +61,6 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THRE
 
 #: How long the embedded cluster waits for its nanny to bring a killed worker back (see connect).
 KEEP_LOST_WORKERS = "1 day"
-
-#: How long (s) a scheduler given by address has to answer before the run is refused.
-CONNECT_TIMEOUT_S = 5.0
-
-#: Worker processes of the embedded cluster, at most, per core (one case holds one core).
-WORKERS_PER_CORE = 4
-
-
-def max_workers() -> int:
-    """The most worker processes the embedded cluster starts: :data:`WORKERS_PER_CORE` per core."""
-    return WORKERS_PER_CORE * (os.cpu_count() or 1)
-
-
-#: The address schemes whose addresses are ``HOST:PORT``, checked as such.
-HOST_PORT_SCHEMES = ("tcp", "tls", "ws", "wss")
-
-
-def check_address(address: object) -> str:
-    """``address`` if it is a dask scheduler address (``tcp://HOST:PORT``, ``tls://…``, or
-    ``HOST:PORT``), as dask.distributed parses it; nothing is contacted.
-
-    Raises
-    ------
-    ConfigError
-        A malformed address (``parameter="scheduler"``): no port, a port that is not a number or
-        out of range, an unknown scheme, no host, blanks.
-
-    Examples
-    --------
-    >>> check_address("tcp://10.0.0.5:8786")
-    'tcp://10.0.0.5:8786'
-    >>> try:
-    ...     check_address("tcp://head:port")
-    ... except ConfigError as err:
-    ...     print(err)
-    'tcp://head:port' is not a scheduler address (the port is not a number); expected like tcp://HOST:8786
-    """
-    from distributed.comm.addressing import get_address_host_port, parse_address
-    from distributed.comm.registry import get_backend
-
-    def bad(why: str) -> ConfigError:
-        return ConfigError(
-            f"{address!r} is not a scheduler address ({why}); expected like tcp://HOST:8786",
-            parameter="scheduler",
-        )
-
-    if not isinstance(address, str) or not address.strip():
-        raise bad("empty" if isinstance(address, str) else f"a {type(address).__name__}, not text")
-    if any(c.isspace() for c in address):
-        raise bad("it contains blanks")
-    try:
-        scheme, _ = parse_address(address)
-        get_backend(scheme)
-    except (ValueError, TypeError) as err:
-        raise bad(str(err)) from None
-    if scheme not in HOST_PORT_SCHEMES:  # ucx, inproc: dask's connection will tell
-        return address
-    try:
-        host, port = get_address_host_port(address)
-    except (ValueError, TypeError) as err:
-        raise bad("the port is not a number" if "int()" in str(err) else str(err)) from None
-    if not host:
-        raise bad("no host")
-    if not 0 < port < 65536:
-        raise bad(f"port {port} outside 1…65535")
-    return address
 
 
 @dataclass(frozen=True)
@@ -217,67 +152,6 @@ def connect(options: RunOptions) -> Iterator[Any]:
                 yield client
         finally:
             cluster.close()
-
-
-def probe_scheduler(address: str, timeout: float) -> None:
-    """Connect to ``address`` and complete dask's handshake, within ``timeout`` s in all (dask's own
-    connect bounds the connection, not the handshake: a port that accepts and stays silent would
-    hold a client forever). Runs in a thread of its own, so also under a running event loop.
-
-    Raises
-    ------
-    ConfigError
-        Nothing answered as dask does in time, or the connection failed (``parameter="scheduler"``).
-    """
-    import asyncio
-    import threading
-
-    from distributed.comm import connect as dask_connect
-    from distributed.security import Security
-
-    args = Security().get_connection_args("client")  # TLS as dask's configuration sets it
-    failure: list[BaseException] = []
-
-    async def handshake() -> None:
-        comm = await asyncio.wait_for(dask_connect(address, timeout=timeout, **args), timeout)
-        await comm.close()
-
-    def attempt() -> None:
-        try:
-            asyncio.run(handshake())
-        except BaseException as err:
-            failure.append(err)
-
-    thread = threading.Thread(target=attempt, name="epicycle-scheduler-probe", daemon=True)
-    thread.start()
-    thread.join(timeout + 2.0)
-    if thread.is_alive() or failure:
-        err = failure[0] if failure else TimeoutError()
-        reason = (str(err).strip().splitlines() or [""])[0]
-        timed_out = isinstance(err, TimeoutError) or reason.startswith("Timed out")
-        why = "" if timed_out else f" ({type(err).__name__}: {reason[:160]})".replace(": )", ")")
-        raise ConfigError(
-            f"no dask scheduler answers at {address} within {timeout:g} s{why}", parameter="scheduler"
-        )
-
-
-@contextlib.contextmanager
-def scheduler_client(address: str) -> Iterator[Any]:
-    """A client of the scheduler at ``address`` (closed on exit); a scheduler that does not answer
-    within :data:`CONNECT_TIMEOUT_S` is a :class:`ConfigError` (``parameter="scheduler"``, see
-    :func:`probe_scheduler`). TLS and the rest of the security settings come from dask's
-    configuration, as for any client."""
-    from distributed import Client
-
-    timeout = CONNECT_TIMEOUT_S
-    probe_scheduler(check_address(address), timeout)
-    try:
-        client = Client(address, timeout=f"{timeout}s")
-    except Exception as err:  # it answered the probe but not as a scheduler
-        reason = (str(err).strip().splitlines() or [type(err).__name__])[0]
-        raise ConfigError(f"{address}: not a dask scheduler ({reason})", parameter="scheduler") from None
-    with client:
-        yield client
 
 
 @contextlib.contextmanager
@@ -453,7 +327,8 @@ def sweep(
     Raises
     ------
     ConfigError
-        A malformed spec, or a folder that holds a different sweep.
+        A malformed spec, a folder that holds a different sweep, or a scheduler that does not
+        answer (before anything is written).
     """
     spec, base = load_spec(spec_path)
     all_cases = cases(spec, base)
@@ -471,7 +346,8 @@ def fleet_diagnose(
     *,
     task_fn: TaskFn = run_record,
 ) -> SweepSummary:
-    """Diagnose every record of a manifest on the cluster, resumably (one row per record).
+    """Diagnose every record of a manifest on the cluster, resumably (one row per record);
+    ``task_fn`` runs each record on a worker (default :func:`~epicycle.fleet.tasks.run_record`).
 
     Manifest (TOML, see :class:`epicycle.fleet.spec.RecordDefaults` for every key)::
 
@@ -488,7 +364,8 @@ def fleet_diagnose(
     Raises
     ------
     ConfigError
-        A malformed manifest or an invalid configuration of a record, before anything runs.
+        A malformed manifest or an invalid configuration of a record, or a scheduler that does
+        not answer, before anything runs or is written.
     """
     manifest = Path(manifest)
     tasks = record_tasks(load_manifest(manifest), manifest.parent, out_dir)
