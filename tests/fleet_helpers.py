@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import time
 from pathlib import Path
 
 from epicycle.fleet.tasks import run_case
@@ -84,15 +85,20 @@ def gated_run_case(task):
     return {"case_id": task["id"], "status": "failed", "reason": "gated", "wall_time_s": 0.0}
 
 
+def _wait_for_release(folder: Path, limit_s: float = 300.0) -> None:
+    """Until the test creates ``folder/release`` (the limit is a safety net only)."""
+    deadline = time.monotonic() + limit_s
+    while not (folder / "release").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 def _held(fn, task):
     """``fn(task)`` in one of the slots ``open + held`` (claimed in turn by the tasks that start,
     whatever their order): the ``open`` first ones run and return; the ``held`` next ones write
-    their row, mark ``held-<slot>`` and wait for the dask event ``event`` before returning (tasks
-    that finished unseen by the client); a task finding every slot taken waits for the event and
+    their row, mark ``held-<slot>`` and wait for the file ``release`` before returning (tasks that
+    finished unseen by the client); a task finding every slot taken waits for the release and
     returns without running. With as many held slots as worker threads, what is on disk when the
     test acts is decided before the run: ``open + held`` rows, the held ones unseen."""
-    from distributed import Event
-
     ins = _instructions(task)
     folder = Path(task["out_dir"]).parent
     slot = None
@@ -103,14 +109,13 @@ def _held(fn, task):
             continue
         slot = i
         break
-    gate = Event(ins["event"])
     if slot is None:
-        gate.wait(timeout=300)  # a safety net only: the test sets it
+        _wait_for_release(folder)
         return {"case_id": task["id"], "status": "failed", "reason": "gated", "wall_time_s": 0.0}
     result = fn(task)
     if slot >= ins["open"]:
         (folder / f"held-{slot}").touch()
-        gate.wait(timeout=300)
+        _wait_for_release(folder)
     return result
 
 

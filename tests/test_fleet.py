@@ -267,7 +267,7 @@ def test_the_embedded_cluster_listens_on_loopback_only(cluster):
 
 
 def _client(argv: list[str], cwd: Path) -> subprocess.Popen:
-    """``epicycle ARGV`` in a process of its own, its tasks under ``fleet_helpers._held``."""
+    """``epicycle ARGV`` in a process group of its own, its tasks under ``fleet_helpers._held``."""
     driver = f"import sys; sys.path.insert(0, {str(TESTS)!r}); import fleet_helpers; "
     driver += "sys.exit(fleet_helpers.held_cli(sys.argv[1:]))"
     env = {**os.environ, "PYTHONPATH": str(Path(epicycle.__file__).resolve().parents[1])}
@@ -278,61 +278,56 @@ def _client(argv: list[str], cwd: Path) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,
     )
 
 
-def _wait_for(paths: list[Path], proc: subprocess.Popen, limit_s: float = 240.0) -> None:
-    """Until every path exists (a safety limit only; fails early if the client has ended)."""
-    deadline = time.monotonic() + limit_s
-    while not all(p.exists() for p in paths):
+def _held_run(tmp_path: Path, argv: list[str], out: Path) -> subprocess.Popen:
+    """Start the client; return once three rows are on disk: one whose task returned, two whose
+    tasks wrote their rows and hold both worker threads, unseen by the client, until released."""
+    give_instructions(out, open=1, held=2)
+    proc = _client(argv, tmp_path)
+    deadline = time.monotonic() + 240.0  # a safety limit only
+    marks = [tmp_path / "slot-0", tmp_path / "held-1", tmp_path / "held-2"]
+    while not all(m.exists() for m in marks):
         if proc.poll() is not None:
             pytest.fail(f"the client ended early ({proc.returncode}): {proc.communicate()[1][-2000:]}")
-        assert time.monotonic() < deadline, f"never appeared: {[p for p in paths if not p.exists()]}"
+        assert time.monotonic() < deadline, f"never appeared: {[m for m in marks if not m.exists()]}"
         time.sleep(0.05)
+    return proc
 
 
-def _held_run(tmp_path: Path, cluster, argv: list[str], out: Path) -> tuple[subprocess.Popen, str]:
-    """Start the client; return once three rows are on disk: one whose task returned, two whose
-    tasks wrote their rows and hold both worker threads (unseen by the client)."""
-    event = f"gate-{uuid.uuid4().hex}"
-    give_instructions(out, open=1, held=2, event=event)
-    proc = _client([*argv, "--scheduler", cluster.scheduler_address], tmp_path)
-    _wait_for([tmp_path / "slot-0", tmp_path / "held-1", tmp_path / "held-2"], proc)
-    return proc, event
-
-
-def _release(cluster, event: str) -> None:
-    from distributed import Client, Event
-
-    with Client(cluster.scheduler_address) as client:
-        Event(event, client=client).set()
-
-
-def _ended(proc: subprocess.Popen) -> tuple[str, str]:
+def _stopped(proc: subprocess.Popen, sig: int, tmp_path: Path, group: bool = False) -> tuple[str, str]:
+    """Send ``sig`` to the client (or to its process group, as Ctrl-C at a terminal does), wait
+    for it to end, then release the held tasks."""
     try:
+        os.killpg(proc.pid, sig) if group else proc.send_signal(sig)
         return proc.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        raise
+    finally:
+        (tmp_path / "release").touch()
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _errors(stderr: str) -> list[str]:
+    assert "Traceback" not in stderr, stderr[-3000:]
+    return [line for line in stderr.splitlines() if line.startswith("error:")]
 
 
 def test_ctrl_c_exits_130_with_the_rows_on_disk_counted_and_a_rerun_completes(tmp_path, cluster):
     spec = write_spec(tmp_path, duration=0.3)  # 6 cases
     out = tmp_path / "out"
-    proc, event = _held_run(tmp_path, cluster, ["sweep", "run", str(spec), "--out", str(out), "--json"], out)
-    try:
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = _ended(proc)
-    finally:
-        _release(cluster, event)
-    # before: exit 0, and "done" counted what the client had heard of (at most 1 of the 3 rows)
+    argv = ["sweep", "run", str(spec), "--out", str(out), "--json", "--scheduler", cluster.scheduler_address]
+    proc = _held_run(tmp_path, argv, out)
+    stdout, stderr = _stopped(proc, signal.SIGINT, tmp_path)
     assert proc.returncode == 130, stderr[-2000:]
+    # before: exit 0, and "done" counted what the client had heard of (at most 1 of the 3 rows)
     summary = SweepSummary.from_dict(json.loads(stdout))
     assert summary.interrupted and (summary.done, summary.failed, summary.remaining) == (3, 0, 3)
     assert status(out) == {"total": 6, "ok": 3, "failed": 0, "remaining": 3}
-    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
-    assert errors == ["error: interrupted: 3 of 6 cases remain; re-run the same command to finish them"]
-    assert "Traceback" not in stderr
+    assert _errors(stderr) == [
+        "error: interrupted: 3 of 6 cases remain; re-run the same command to finish them"
+    ]
     again = sweep(spec, out, RunOptions(scheduler=cluster.scheduler_address))
     assert (again.skipped, again.done, again.failed, again.remaining) == (3, 3, 0, 0)
     rows = collect_table(out)
@@ -342,12 +337,9 @@ def test_ctrl_c_exits_130_with_the_rows_on_disk_counted_and_a_rerun_completes(tm
 def test_a_killed_client_loses_and_duplicates_nothing(tmp_path, cluster):
     spec = write_spec(tmp_path, duration=0.3)
     out = tmp_path / "out"
-    proc, event = _held_run(tmp_path, cluster, ["sweep", "run", str(spec), "--out", str(out)], out)
-    try:
-        proc.send_signal(signal.SIGKILL)
-        _ended(proc)
-    finally:
-        _release(cluster, event)
+    argv = ["sweep", "run", str(spec), "--out", str(out), "--scheduler", cluster.scheduler_address]
+    proc = _held_run(tmp_path, argv, out)
+    _stopped(proc, signal.SIGKILL, tmp_path)
     assert proc.returncode == -signal.SIGKILL
     assert status(out) == {"total": 6, "ok": 3, "failed": 0, "remaining": 3}
     again = sweep(spec, out, RunOptions(scheduler=cluster.scheduler_address))
@@ -357,7 +349,7 @@ def test_a_killed_client_loses_and_duplicates_nothing(tmp_path, cluster):
     assert not list((out / "cases").rglob(".*tmp"))
 
 
-def test_ctrl_c_to_a_fleet_diagnosis_exits_130_and_counts_its_rows(tmp_path, cluster):
+def test_ctrl_c_at_the_terminal_stops_a_fleet_on_its_embedded_cluster_with_one_line(tmp_path):
     from epicycle import load_preset, simulate
 
     record = simulate(load_preset("paper", {"solver.initial_state": "operating_point"}), 0.3, 1000.0)
@@ -369,13 +361,13 @@ def test_ctrl_c_to_a_fleet_diagnosis_exits_130_and_counts_its_rows(tmp_path, clu
         '[defaults]\npreset = "paper"\n' + "".join(f'[[records]]\nfile = "{n}"\n' for n in names)
     )
     out = tmp_path / "fleet"
-    proc, event = _held_run(tmp_path, cluster, ["fleet", "diagnose", str(manifest), "--out", str(out)], out)
-    try:
-        proc.send_signal(signal.SIGINT)
-        _, stderr = _ended(proc)
-    finally:
-        _release(cluster, event)
+    # the whole process group gets the SIGINT, the embedded cluster's workers too: before, each
+    # printed a KeyboardInterrupt traceback, and the command exited 0
+    argv = ["fleet", "diagnose", str(manifest), "--out", str(out), "--workers", "2"]
+    proc = _held_run(tmp_path, argv, out)
+    _, stderr = _stopped(proc, signal.SIGINT, tmp_path, group=True)
     assert proc.returncode == 130, stderr[-2000:]
-    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
-    assert errors == ["error: interrupted: 2 of 5 cases remain; re-run the same command to finish them"]
+    assert _errors(stderr) == [
+        "error: interrupted: 2 of 5 cases remain; re-run the same command to finish them"
+    ]
     assert status(out) == {"total": 5, "ok": 3, "failed": 0, "remaining": 2}

@@ -46,7 +46,7 @@ from epicycle.fleet.store import (
     write_row,
 )
 from epicycle.fleet.summary import SweepSummary
-from epicycle.fleet.tasks import TaskFn, run_batch, run_case, run_record
+from epicycle.fleet.tasks import EMBEDDED_WORKER, TaskFn, run_batch, run_case, run_record
 
 logger = logging.getLogger(__name__)
 
@@ -57,7 +57,13 @@ Progress = Callable[[int, int, int, float], None]
 # glibc threshold switches off the dynamic mmap threshold, so every large temporary array of a
 # simulation is mmap'd and unmapped again: measured 20 % slower per case. The embedded cluster keeps
 # dask's one-thread BLAS settings and leaves malloc at its defaults (it must be set before spawning).
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+# Its workers leave a Ctrl-C to the client (tasks.dask_setup).
+WORKER_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    EMBEDDED_WORKER: "1",
+}
 
 #: How long the embedded cluster waits for its nanny to bring a killed worker back (see connect).
 KEEP_LOST_WORKERS = "1 day"

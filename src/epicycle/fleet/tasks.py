@@ -11,7 +11,10 @@ epicycle.fleet.tasks``): :func:`dask_setup` warms the worker up before it takes 
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import signal
 import time
 import warnings
 from collections.abc import Callable
@@ -25,6 +28,9 @@ from epicycle.fleet.spec import RecordSpec, RunSpec
 from epicycle.fleet.store import base_row, short, write_row
 
 TaskFn = Callable[[dict[str, Any]], dict[str, Any]]
+
+#: Set (to "1") in the environment of the embedded cluster's worker processes (see dask_setup).
+EMBEDDED_WORKER = "EPICYCLE_EMBEDDED_WORKER"
 
 
 def indicators(res, start: float) -> dict[str, float]:
@@ -170,5 +176,12 @@ def warm_up() -> float:
 
 def dask_setup(worker) -> None:
     """Dask preload hook (``dask worker ADDRESS --preload epicycle.fleet.tasks``): warm the worker
-    up before it registers, so that no sweep's first tasks pay for imports."""
+    up before it registers, so that no sweep's first tasks pay for imports.
+
+    A worker of the embedded cluster (:data:`EMBEDDED_WORKER` set) also ignores SIGINT: a Ctrl-C
+    at the terminal reaches the whole process group, and its client, which stops the run and
+    closes the cluster, is the one to act on it (each worker would print a traceback)."""
+    if os.environ.get(EMBEDDED_WORKER) == "1":
+        with contextlib.suppress(ValueError):  # only the main thread may set a handler
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
     warm_up()
