@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from bad_input import refused
 from fleet_helpers import gated_run_case, give_instructions, kill_worker_on_victim, write_spec
 
 import epicycle
@@ -264,6 +265,13 @@ def test_the_embedded_cluster_listens_on_loopback_only(cluster):
         c.laddr.ip for p in processes for c in p.net_connections("inet") if c.status == psutil.CONN_LISTEN
     }
     assert hosts == {"127.0.0.1"}
+
+
+def test_a_worker_address_given_as_the_scheduler_is_refused_before_anything(tmp_path, capsys, cluster):
+    write_spec(tmp_path)
+    worker = next(iter(cluster.workers.values())).worker_address
+    args = ["sweep", "run", "spec.toml", "--out", "out", "--scheduler", worker]
+    assert "a dask Worker answers" in refused(capsys, tmp_path, args, "--scheduler")
 
 
 def _client(argv: list[str], cwd: Path) -> subprocess.Popen:

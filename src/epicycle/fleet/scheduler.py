@@ -84,14 +84,16 @@ def check_address(address: object) -> str:
 
 
 def probe_scheduler(address: str, timeout: float) -> None:
-    """Connect to ``address`` and complete dask's handshake, within ``timeout`` s in all (dask's own
-    connect bounds the connection, not the handshake: a port that accepts and stays silent would
-    hold a client forever). Runs in a thread of its own, so also under a running event loop.
+    """Connect to ``address``, complete dask's handshake and ask what answers, within ``timeout`` s
+    in all (dask's own connect bounds the connection, not the handshake: a port that accepts and
+    stays silent would hold a client for ever). Runs in a thread of its own, so also under a
+    running event loop.
 
     Raises
     ------
     ConfigError
-        Nothing answered as dask does in time, or the connection failed (``parameter="scheduler"``).
+        Nothing answered as dask does in time, the connection failed, or what answers is not a
+        scheduler (a worker's address) — ``parameter="scheduler"``.
     """
     import asyncio
     import threading
@@ -101,14 +103,20 @@ def probe_scheduler(address: str, timeout: float) -> None:
 
     args = Security().get_connection_args("client")  # TLS as dask's configuration sets it
     failure: list[BaseException] = []
+    kind: list[str] = []
 
     async def handshake() -> None:
-        comm = await asyncio.wait_for(dask_connect(address, timeout=timeout, **args), timeout)
-        await comm.close()
+        comm = await dask_connect(address, timeout=timeout, **args)
+        try:  # what answers: a scheduler, or a worker or nanny (whose address one may confuse)
+            await comm.write({"op": "identity", "reply": True})
+            reply = await comm.read()
+            kind.append(str(reply.get("type", "")) if isinstance(reply, dict) else "")
+        finally:
+            await comm.close()
 
     def attempt() -> None:
         try:
-            asyncio.run(handshake())
+            asyncio.run(asyncio.wait_for(handshake(), timeout))
         except BaseException as err:
             failure.append(err)
 
@@ -123,6 +131,9 @@ def probe_scheduler(address: str, timeout: float) -> None:
         raise ConfigError(
             f"no dask scheduler answers at {address} within {timeout:g} s{why}", parameter="scheduler"
         )
+    if not kind[0].endswith("Scheduler"):
+        what = f"a dask {kind[0]}" if kind[0] else "something that is not dask"
+        raise ConfigError(f"{what} answers at {address}, not a scheduler", parameter="scheduler")
 
 
 @contextlib.contextmanager
