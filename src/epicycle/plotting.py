@@ -7,6 +7,7 @@ keeps its own backend and no figure stays registered in pyplot's global state).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -14,8 +15,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from epicycle.errors import DataError
-from epicycle.io import atomic_write
-from epicycle.signal import amplitude_spectrum
+from epicycle.io import FIGURE_FORMATS, atomic_write
+from epicycle.signal import MIN_SAMPLES, amplitude_spectrum
 
 
 def new_figure(width: float, height: float) -> Figure:
@@ -24,8 +25,20 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` as PNG to ``path``, atomically; returns the path."""
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+    """Write ``fig`` to ``path``, atomically, in the format its extension names (``.png``,
+    ``.svg``, ``.pdf``, ``.jpg``); returns the path.
+
+    Raises
+    ------
+    DataError
+        For any other extension (before anything is rendered), or a file that cannot be written.
+    """
+    path = Path(path)
+    fmt = FIGURE_FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        what = f"cannot write a figure as {path.suffix!r}" if path.suffix else "no extension names the format"
+        raise DataError(f"{path}: {what} (use {', '.join(FIGURE_FORMATS)})")
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt))
 
 
 def channels_figure(
@@ -62,8 +75,11 @@ def channels_figure(
     """
     if kind not in ("time", "spectrum"):
         raise DataError(f"plot kind must be 'time' or 'spectrum' (got {kind!r})", parameter="kind")
-    if time.size < 2:
-        raise DataError("the window holds fewer than 2 samples")
+    if fmax is not None and not (math.isfinite(fmax) and fmax > 0):
+        raise DataError(f"fmax must be a positive frequency in Hz (got {fmax})", parameter="fmax")
+    need = MIN_SAMPLES if kind == "spectrum" else 2
+    if time.size < need:
+        raise DataError(f"the window holds {time.size} samples; a {kind} plot needs at least {need}")
     names: Sequence[str] = list(channels)
     fig = new_figure(9, 2.2 * len(names) + 0.6)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
@@ -74,7 +90,7 @@ def channels_figure(
         else:
             f, a = amplitude_spectrum(x, fs)
             ax.semilogy(f, np.maximum(a, 1e-300), lw=0.8)
-            if fmax:
+            if fmax is not None:
                 ax.set_xlim(0, fmax)
         ax.set_ylabel(name, fontsize=8)
         ax.grid(True, alpha=0.3)

@@ -16,9 +16,13 @@ from epicycle.cli.common import (
     fmt,
     load,
     out,
-    writable,
-    writable_folder,
+    output_file,
+    output_folder,
+    positive,
 )
+
+#: What a Markdown report may be called.
+REPORT_SUFFIXES = (".md", ".markdown", ".txt")
 
 
 # ---------------------------------------------------------------------------- diagnose
@@ -40,24 +44,33 @@ def diagnose_cmd(
     speed_column: Annotated[str | None, typer.Option(help="carrier speed channel, rad/s")] = None,
     far: Annotated[float, typer.Option(help="false-alarm rate of the detection")] = 0.01,
     planet1_angle: Annotated[
-        float, typer.Option(help="recorded carrier angle (deg) at which planet 1 is at the reference")
-    ] = 0.0,
-    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report")] = None,
-    png: Annotated[Path | None, typer.Option(help="spectra with the fault families, PNG")] = None,
+        float | None,
+        typer.Option(
+            help="recorded carrier angle (deg) at which planet 1 is at the reference (default 0 for an "
+            "angle channel or a once-per-revolution tacho; a speed channel's or a multi-pulse tacho's "
+            "angle has no fixed zero: without it no planet is named)"
+        ),
+    ] = None,
+    out_path: Annotated[Path | None, typer.Option("--out", "-o", help="Markdown report (.md)")] = None,
+    png: Annotated[
+        Path | None, typer.Option(help="spectra with the fault families: .png, .svg, .pdf or .jpg")
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Detect, locate and size a gear defect from machine currents."""
     from epicycle.diagnosis import DiagnosisSettings, diagnose
     from epicycle.errors import ConfigError, DataError
-    from epicycle.io import atomic_write, read_recording
+    from epicycle.io import FIGURE_FORMATS, atomic_write, read_recording
     from epicycle.plotting import save_figure
 
+    output_file(out_path, "--out", REPORT_SUFFIXES)
+    output_file(png, "--png", FIGURE_FORMATS)
     if not 0 < far < 0.5:
         raise ConfigError(f"--far must lie in (0, 0.5) (got {far})")
+    settings = DiagnosisSettings(false_alarm_rate=far, planet1_angle_deg=planet1_angle)
     if config is None and preset is None:
         raise ConfigError("diagnose needs the gearbox's configuration: give --config FILE or --preset NAME")
     cfg = load(config, preset, set_)
-    writable(out_path, png)
     names = [c.strip() for c in channels.split(",") if c.strip()] or None
     kw = dict(
         channels=names,
@@ -70,7 +83,6 @@ def diagnose_cmd(
     )
     rec = read_recording(signal_file, **kw)
     base = read_recording(baseline, **kw) if baseline is not None else None
-    settings = DiagnosisSettings(false_alarm_rate=far, planet1_angle_deg=planet1_angle)
     res = diagnose(rec, cfg, baseline=base, settings=settings)
     if res.status == "not applicable":
         name = cfg.name or str(config or preset)
@@ -137,14 +149,16 @@ def study_detectability(
 ) -> None:
     """ROC/AUC of the current indicators against defect size, SNR and speed variation, and
     detection limits."""
-    from epicycle.diagnosis.detectability import TYPES, check_axes, detectability
+    from epicycle.diagnosis.detectability import TYPES, check_axes, check_snrs, detectability
+    from epicycle.diagnosis.detectability_result import DetectabilityResult
     from epicycle.diagnosis.lines import LOCATIONS
     from epicycle.errors import ConfigError
 
+    output_folder(out_dir, files=DetectabilityResult.REPORT_FILES)
     try:
-        snrs = tuple(float(x) for x in snr.split(","))
-    except ValueError:
-        raise ConfigError(f"--snr {snr!r}: expected numbers in dB, e.g. 10,20,30") from None
+        snrs = check_snrs(tuple(float(x) for x in snr.split(",")))
+    except ValueError:  # not numbers, or (ConfigError) not distinct finite ones
+        raise ConfigError(f"--snr {snr!r}: expected distinct finite numbers in dB, e.g. 10,20,30") from None
     kinds = tuple(t.strip() for t in types.split(",") if t.strip())
     bad = [k for k in kinds if k not in TYPES]
     if bad or not kinds:
@@ -163,12 +177,14 @@ def study_detectability(
             f"--speed-variation {','.join(texts)!r}: expected fractions, e.g. 0,0.02,0.08,0.2 (0.08 for ±8 %)"
         ) from None
     check_axes(variations, domain)
-    if realizations < 10 or sizes < 2:
-        raise ConfigError("--realizations must be ≥ 10 and --sizes ≥ 2")
-    if duration is not None and not duration > 0:
-        raise ConfigError(f"--duration must be > 0 s (got {duration})")
+    if not 10 <= realizations <= 1000:  # each indicator holds realizations × spectrum bins
+        raise ConfigError(f"--realizations must be in [10, 1000] (got {realizations})")
+    if not 2 <= sizes <= 50:
+        raise ConfigError(f"--sizes must be in [2, 50] (got {sizes})")
+    positive(duration, "--duration", " s")
+    if seed < 0:
+        raise ConfigError(f"--seed must be ≥ 0 (got {seed})")
     load(None, preset, None)  # validates the preset name with the usual message
-    writable_folder(out_dir)
     res = detectability(
         preset,
         snrs,

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import asdict, dataclass
 from typing import Any
+
+from epicycle.config.limits import MAX_REALIZATIONS
+from epicycle.errors import ConfigError, ResourceError
 
 
 @dataclass(frozen=True)
@@ -24,9 +29,22 @@ class DiagnosisSettings:
     severity_duration : float or None
         Model time per severity run, s; default ``max(40 / f_d lowest, 2)`` (40 periods of the
         lowest defect frequency).
-    planet1_angle_deg : float
+    planet1_angle_deg : float or None
         The recorded carrier angle (deg) at which planet 1 stands at the reference (ψ = 0) from
         which the planet positions and the transducer are measured: the tacho's zero offset.
+        None (not stated): 0 for an angle with the carrier's own zero (an angle channel, a
+        once-per-revolution tacho); an angle with an arbitrary zero (a speed channel, a tacho of
+        several pulses per revolution, the tacholess estimate) then names no planet. Stated, it
+        fixes the zero of any recorded angle (of a speed channel: the first sample's; of a
+        multi-pulse tacho: the first pulse's).
+
+    Raises
+    ------
+    ConfigError
+        A value of the wrong type or out of range (a NaN angle, a rate outside (0, 0.5), …),
+        naming the field as ``parameter``.
+    ResourceError
+        More Monte Carlo ``realizations`` than :data:`~epicycle.config.limits.MAX_REALIZATIONS`.
 
     Examples
     --------
@@ -42,7 +60,35 @@ class DiagnosisSettings:
     realizations: int = 200
     seed: int = 0
     severity_duration: float | None = None
-    planet1_angle_deg: float = 0.0
+    planet1_angle_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        def number(name: str) -> float:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+                raise ConfigError(f"{name} must be a finite number (got {value!r})", parameter=name)
+            return float(value)
+
+        far = number("false_alarm_rate")
+        if not 0 < far < 0.5:
+            message = f"false_alarm_rate must lie in (0, 0.5) (got {far})"
+            raise ConfigError(message, parameter="false_alarm_rate")
+        if self.planet1_angle_deg is not None:
+            number("planet1_angle_deg")
+        for name in ("harmonics", "mesh_harmonics", "sidebands", "realizations", "seed"):
+            value = getattr(self, name)
+            low = 0 if name == "seed" else 1
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+                raise ConfigError(f"{name} must be a whole number ≥ {low} (got {value!r})", parameter=name)
+        if self.realizations > MAX_REALIZATIONS:
+            raise ResourceError(
+                f"realizations = {self.realizations}: a Monte Carlo threshold uses at most "
+                f"{MAX_REALIZATIONS} noise records (epicycle.config.limits)",
+                parameter="realizations",
+            )
+        if self.severity_duration is not None and not number("severity_duration") > 0:
+            message = f"severity_duration must be > 0 s (got {self.severity_duration})"
+            raise ConfigError(message, parameter="severity_duration")
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as plain data."""

@@ -4,12 +4,16 @@ Data files are read with pandas/pyarrow only (never pickle or eval). Every probl
 :class:`~epicycle.errors.DataError` that names the file, the column and, where it applies, the row.
 Results are written to a temporary file in the target folder and renamed into place, so an
 interrupted write never leaves a half-written file behind. Modules: :mod:`.files` (safe writing,
-tables with metadata), :mod:`.records` (measured records), :mod:`.inputs` (a model's data files).
+tables with metadata), :mod:`.tables` (tables written piece by piece), :mod:`.records` (measured
+records), :mod:`.inputs` (a model's data files).
 """
 
 from epicycle.io.files import (
+    FIGURE_FORMATS,
+    TABLE_SUFFIXES,
     atomic_write,
     check_writable,
+    check_writable_folder,
     read_table_with_metadata,
     write_table_with_metadata,
 )
@@ -22,13 +26,18 @@ from epicycle.io.inputs import (
     read_torque_series,
 )
 from epicycle.io.records import Recording, read_columns, read_recording
+from epicycle.io.tables import TableStream
 
 __all__ = [
+    "FIGURE_FORMATS",
+    "TABLE_SUFFIXES",
     "ModelInputs",
     "Recording",
+    "TableStream",
     "atomic_write",
     "check_series",
     "check_writable",
+    "check_writable_folder",
     "read_columns",
     "read_model_inputs",
     "read_profile",

@@ -3,6 +3,7 @@ channel selection, sample rate, carrier angle (angle, tacho or speed channel), c
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +35,6 @@ def read_columns(path: str | Path, columns: list[str]) -> dict[str, np.ndarray]:
     return out
 
 
-
 @dataclass(frozen=True)
 class Recording:
     """A measured (or simulated) record: uniformly sampled channels, optionally a carrier angle.
@@ -48,12 +48,18 @@ class Recording:
     channels : dict of str to ndarray
     carrier_angle : ndarray or None
         Carrier angle, rad (from an angle channel, or integrated from tacho pulses).
+    angle_source : str
+        What ``carrier_angle`` was made from: ``"angle channel"`` (the default: a recorded or
+        simulated angle) and ``"tacho"`` (once per revolution) have the carrier's own zero (up to
+        the offset to planet 1, ``planet1_angle_deg``); an ``"N-pulse tacho"`` (N > 1) or a
+        ``"speed channel"`` has an arbitrary zero (the first pulse, the first sample).
     """
 
     source: str
     fs: float
     channels: dict
     carrier_angle: np.ndarray | None = None
+    angle_source: str = "angle channel"
 
     @property
     def duration(self) -> float:
@@ -67,6 +73,8 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
     """Every column of a CSV, Parquet, MAT or TDMS file, or of a simulation saved as JSON, as raw
     arrays (not yet validated)."""
     suffix = path.suffix.lower()
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder, not a data file")
     try:
         if suffix in (".csv", ".txt", ".parquet"):
             if suffix != ".parquet":
@@ -103,8 +111,47 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
                 ) from None
             return {k: np.atleast_1d(np.asarray(v)) for k, v in data.items() if not k.startswith("__")}
         if suffix == ".tdms":
-            from nptdms import TdmsFile
+            return _tdms_columns(path)
+    except DataError:
+        raise
+    except Exception as err:
+        raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
+    raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat, .tdms or .json)")
 
+
+class _Collect(logging.Filter):
+    """Keeps, and stops, the records npTDMS logs while a file is read (its loggers print them to
+    stderr themselves)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.messages: list[str] = []
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno >= logging.WARNING:
+            self.messages.append(record.getMessage())
+        return False
+
+
+def _tdms_columns(path: Path) -> dict[str, np.ndarray]:
+    """The channels of a TDMS file. npTDMS reports a damaged file (truncated, bad metadata, an
+    unknown scaling) through its own loggers, which print to stderr; they are silenced while the
+    file is read (a filter on each of its loggers and on their handlers, which loggers created
+    during the read share), and a file about which npTDMS warned is refused with its first
+    message."""
+    from nptdms import TdmsFile
+
+    loggers = [
+        logging.getLogger(name)
+        for name in list(logging.root.manager.loggerDict)
+        if name == "nptdms" or name.startswith("nptdms.")
+    ]
+    handlers = list({id(h): h for lg in loggers for h in lg.handlers}.values())
+    collect = _Collect()
+    for target in [*loggers, *handlers]:
+        target.addFilter(collect)
+    try:
+        try:
             out = {}
             with TdmsFile.open(path) as tdms:
                 for group in tdms.groups():
@@ -115,12 +162,21 @@ def _columns_from_file(path: Path) -> dict[str, np.ndarray]:
                         inc = ch.properties.get("wf_increment")
                         if inc:
                             out.setdefault("__wf_increment__", np.array([float(inc)]))
-            return out
-    except DataError:
-        raise
-    except Exception as err:
-        raise DataError(f"{path}: cannot be read as {suffix[1:]}: {err}") from None
-    raise DataError(f"{path}: unsupported file type {suffix!r} (use .csv, .parquet, .mat, .tdms or .json)")
+        except Exception as err:
+            raise DataError(f"{path}: cannot be read as tdms: {_first_line(str(err))}") from None
+    finally:
+        for target in [*loggers, *handlers]:
+            target.removeFilter(collect)
+    if collect.messages:
+        raise DataError(f"{path}: a damaged TDMS file (npTDMS: {_first_line(collect.messages[0])})")
+    if not out:
+        raise DataError(f"{path}: holds no TDMS channel (not a TDMS file, or a damaged one)")
+    return out
+
+
+def _first_line(text: str, limit: int = 160) -> str:
+    line = text.strip().splitlines()[0] if text.strip() else ""
+    return line if len(line) <= limit else line[: limit - 1] + "…"
 
 
 def _numeric(path: Path, name: str, raw: np.ndarray, kind: str = "channel") -> np.ndarray:
@@ -191,6 +247,11 @@ def _carrier_angle(path: Path, name: str, raw: np.ndarray) -> np.ndarray:
     a = _numeric(path, name, raw)
     if a.size > 1 and np.any(np.abs(np.diff(a)) > np.pi):
         a = np.unwrap(a, period=2 * np.pi)
+    if a.size > 1 and a[-1] == a[0]:
+        raise DataError(
+            f"{path}: channel {name!r}: the carrier angle does not advance over the record (it "
+            f"starts and ends at {a[0]:.6g} rad): the carrier does not turn forwards"
+        )
     if a.size > 1 and a[-1] < a[0]:
         raise DataError(
             f"{path}: channel {name!r}: the carrier angle decreases over the record ({a[0]:.6g} to "
@@ -249,6 +310,8 @@ def read_recording(
         sample rate, channels of different lengths — naming the file, channel and row.
     """
     path = Path(path)
+    if fs is not None and not (math.isfinite(fs) and fs > 0):
+        raise DataError(f"sample rate must be a positive number of Hz (got {fs})", parameter="fs")
     if not path.exists():
         raise DataError(f"{path}: file not found")
     cols = _columns_from_file(path)
@@ -276,7 +339,7 @@ def read_recording(
             raise DataError(f"{path}: no time column {time_column!r} and no sample rate: give fs")
     if not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{path}: sample rate must be positive (got {fs})")
-    angle = None
+    angle, kind = None, "angle channel"
     if angle_column:
         angle = _carrier_angle(path, angle_column, cols[angle_column])
     elif tacho_column:
@@ -286,6 +349,7 @@ def read_recording(
         if edges.size < 3:
             raise DataError(f"{path}: channel {tacho_column!r}: fewer than 3 tacho pulses")
         k = np.arange(edges.size) * 2 * np.pi / pulses_per_revolution
+        kind = "tacho" if pulses_per_revolution == 1 else f"{pulses_per_revolution}-pulse tacho"
         angle = np.interp(np.arange(n_rows), edges, k, left=np.nan, right=np.nan)
         slope = (k[-1] - k[0]) / (edges[-1] - edges[0])
         head = np.isnan(angle) & (np.arange(n_rows) < edges[0])
@@ -304,5 +368,5 @@ def read_recording(
                 f"{path}: channel {speed_column!r}, row {int(slow[0]) + 1}: carrier speed "
                 f"{speed[slow[0]]:.6g} rad/s; the carrier must turn forwards (speed > 0)"
             )
-        angle = angle_from_speed(speed, float(fs))
-    return Recording(str(path), float(fs), data, angle)
+        angle, kind = angle_from_speed(speed, float(fs)), "speed channel"
+    return Recording(str(path), float(fs), data, angle, kind)
