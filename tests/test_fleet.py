@@ -1,21 +1,30 @@
 """Sweeps and fleet diagnosis on a real dask LocalCluster of worker processes (loopback).
 
 What a worker does when it matters (kill itself, wait) is decided before the sweep starts by the
-task functions of ``fleet_helpers``: no test depends on when something happens.
+task functions of ``fleet_helpers``: no test depends on when something happens. The clients that
+are interrupted (SIGINT) or killed (SIGKILL) run in processes of their own, on this module's
+cluster, and are counted by the rows on disk.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
+import time
 import uuid
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from bad_input import refused
 from fleet_helpers import gated_run_case, give_instructions, kill_worker_on_victim, write_spec
 
+import epicycle
 from epicycle.cli.app import main
 from epicycle.fleet import (
     RunOptions,
@@ -32,6 +41,8 @@ from epicycle.fleet import (
 )
 from epicycle.fleet.runner import KEEP_LOST_WORKERS
 from epicycle.fleet.store import case_ids
+
+TESTS = Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -185,6 +196,9 @@ def test_failures_are_recorded_and_the_sweep_goes_on(tmp_path, on_cluster):
     stiff = dc[dc["param.generator.inductance"] == 1e-13]
     assert (stiff["status"] == "failed").all() and stiff["reason"].str.contains("integration failed").all()
     assert len(stiff) == 3 and (dc[dc["param.generator.inductance"] == 1.5e-3]["status"] == "ok").all()
+    # a retry that fails again writes the rows anew: counted as failed by this run, not remaining
+    again = sweep(spec_path, out, replace(on_cluster, retry_failed=True))
+    assert (again.skipped, again.done, again.failed, again.remaining) == (3, 0, 9, 0)
 
 
 def test_a_case_that_kills_its_worker_fails_alone_and_a_retry_replaces_its_row(tmp_path, fragile_cluster):
@@ -239,3 +253,134 @@ def test_fleet_diagnose(tmp_path, on_cluster):
     assert "file not found" in t.loc[str(tmp_path / "missing.parquet"), "reason"]
     again = fleet_diagnose(manifest, out, on_cluster)
     assert again.skipped == 3 and again.done == 0
+
+
+# ---------------------------------------------------------------------------- interrupted, killed
+def test_the_embedded_cluster_listens_on_loopback_only(cluster):
+    import psutil
+
+    assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+    assert cluster.dashboard_link.startswith("http://127.0.0.1:")
+    for nanny in cluster.workers.values():
+        assert nanny.address.startswith("tcp://127.0.0.1:")
+        assert nanny.worker_address.startswith("tcp://127.0.0.1:")
+    # every socket this process and its worker processes listen on: loopback only
+    processes = [psutil.Process(), *psutil.Process().children(recursive=True)]
+    hosts = {
+        c.laddr.ip for p in processes for c in p.net_connections("inet") if c.status == psutil.CONN_LISTEN
+    }
+    assert hosts == {"127.0.0.1"}
+
+
+def test_a_worker_address_given_as_the_scheduler_is_refused_before_anything(tmp_path, capsys, cluster):
+    write_spec(tmp_path)
+    worker = next(iter(cluster.workers.values())).worker_address
+    args = ["sweep", "run", "spec.toml", "--out", "out", "--scheduler", worker]
+    assert "a dask Worker answers" in refused(capsys, tmp_path, args, "--scheduler")
+
+
+def _client(argv: list[str], cwd: Path) -> subprocess.Popen:
+    """``epicycle ARGV`` in a process group of its own, its tasks under ``fleet_helpers._held``."""
+    driver = f"import sys; sys.path.insert(0, {str(TESTS)!r}); import fleet_helpers; "
+    driver += "sys.exit(fleet_helpers.held_cli(sys.argv[1:]))"
+    env = {**os.environ, "PYTHONPATH": str(Path(epicycle.__file__).resolve().parents[1])}
+    return subprocess.Popen(
+        [sys.executable, "-c", driver, *argv],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
+def _held_run(tmp_path: Path, argv: list[str], out: Path) -> subprocess.Popen:
+    """Start the client; return once three rows are on disk: one whose task returned, two whose
+    tasks wrote their rows and hold both worker threads, unseen by the client, until released."""
+    give_instructions(out, open=1, held=2)
+    proc = _client(argv, tmp_path)
+    deadline = time.monotonic() + 240.0  # a safety limit only
+    marks = [tmp_path / "slot-0", tmp_path / "held-1", tmp_path / "held-2"]
+    while not all(m.exists() for m in marks):
+        if proc.poll() is not None:
+            pytest.fail(f"the client ended early ({proc.returncode}): {proc.communicate()[1][-2000:]}")
+        assert time.monotonic() < deadline, f"never appeared: {[m for m in marks if not m.exists()]}"
+        time.sleep(0.05)
+    return proc
+
+
+def _stopped(proc: subprocess.Popen, sig: int, tmp_path: Path, group: bool = False) -> tuple[str, str]:
+    """Send ``sig`` to the client (or to its process group, as Ctrl-C at a terminal does), wait
+    for it to end, then release the held tasks."""
+    try:
+        os.killpg(proc.pid, sig) if group else proc.send_signal(sig)
+        return proc.communicate(timeout=120)
+    finally:
+        (tmp_path / "release").touch()
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _errors(stderr: str) -> list[str]:
+    assert "Traceback" not in stderr, stderr[-3000:]
+    return [line for line in stderr.splitlines() if line.startswith("error:")]
+
+
+def test_ctrl_c_exits_130_with_the_rows_on_disk_counted_and_a_rerun_completes(tmp_path, cluster):
+    spec = write_spec(tmp_path, duration=0.3)  # 6 cases
+    out = tmp_path / "out"
+    argv = ["sweep", "run", str(spec), "--out", str(out), "--json", "--scheduler", cluster.scheduler_address]
+    proc = _held_run(tmp_path, argv, out)
+    stdout, stderr = _stopped(proc, signal.SIGINT, tmp_path)
+    assert proc.returncode == 130, stderr[-2000:]
+    # before: exit 0, and "done" counted what the client had heard of (at most 1 of the 3 rows)
+    summary = SweepSummary.from_dict(json.loads(stdout))
+    assert summary.interrupted and (summary.done, summary.failed, summary.remaining) == (3, 0, 3)
+    assert status(out) == {"total": 6, "ok": 3, "failed": 0, "remaining": 3}
+    assert _errors(stderr) == [
+        "error: interrupted: 3 of 6 cases remain; re-run the same command to finish them"
+    ]
+    again = sweep(spec, out, RunOptions(scheduler=cluster.scheduler_address))
+    assert (again.skipped, again.done, again.failed, again.remaining) == (3, 3, 0, 0)
+    rows = collect_table(out)
+    assert len(rows) == 6 and rows["case_id"].is_unique and (rows["status"] == "ok").all()
+
+
+def test_a_killed_client_loses_and_duplicates_nothing(tmp_path, cluster):
+    spec = write_spec(tmp_path, duration=0.3)
+    out = tmp_path / "out"
+    argv = ["sweep", "run", str(spec), "--out", str(out), "--scheduler", cluster.scheduler_address]
+    proc = _held_run(tmp_path, argv, out)
+    _stopped(proc, signal.SIGKILL, tmp_path)
+    assert proc.returncode == -signal.SIGKILL
+    assert status(out) == {"total": 6, "ok": 3, "failed": 0, "remaining": 3}
+    again = sweep(spec, out, RunOptions(scheduler=cluster.scheduler_address))
+    assert (again.skipped, again.done, again.remaining) == (3, 3, 0)
+    rows = collect_table(out)
+    assert len(rows) == 6 and rows["case_id"].is_unique
+    assert not list((out / "cases").rglob(".*tmp"))
+
+
+def test_ctrl_c_at_the_terminal_stops_a_fleet_on_its_embedded_cluster_with_one_line(tmp_path):
+    from epicycle import load_preset, simulate
+
+    record = simulate(load_preset("paper", {"solver.initial_state": "operating_point"}), 0.3, 1000.0)
+    names = [f"turbine-{i}.parquet" for i in range(5)]
+    for name in names:
+        record.save(tmp_path / name)
+    manifest = tmp_path / "fleet.toml"
+    manifest.write_text(
+        '[defaults]\npreset = "paper"\n' + "".join(f'[[records]]\nfile = "{n}"\n' for n in names)
+    )
+    out = tmp_path / "fleet"
+    # the whole process group gets the SIGINT, the embedded cluster's workers too: before, each
+    # printed a KeyboardInterrupt traceback, and the command exited 0
+    argv = ["fleet", "diagnose", str(manifest), "--out", str(out), "--workers", "2"]
+    proc = _held_run(tmp_path, argv, out)
+    _, stderr = _stopped(proc, signal.SIGINT, tmp_path, group=True)
+    assert proc.returncode == 130, stderr[-2000:]
+    assert _errors(stderr) == [
+        "error: interrupted: 2 of 5 cases remain; re-run the same command to finish them"
+    ]
+    assert status(out) == {"total": 5, "ok": 3, "failed": 0, "remaining": 2}

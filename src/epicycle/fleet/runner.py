@@ -8,7 +8,11 @@ function (``epicycle`` must be installed on the workers); the worker writes the 
 
 * the client never holds signals — its memory stays flat whatever the number of cases;
 * an interrupted run (Ctrl-C, a killed client, ``stop_after``) loses no finished case and leaves
-  no half-written file; re-running the same command skips every case that has a row;
+  no half-written file; re-running the same command skips every case that has a row; the summary
+  counts the rows on disk when the run ends, also those whose task finished unseen by the client;
+* a scheduler given by address is checked before anything is written: a malformed address, or
+  one where no scheduler answers within
+  :data:`~epicycle.fleet.scheduler.CONNECT_TIMEOUT_S`, is a ``ConfigError``;
 * a case whose parameters are invalid or whose solver diverges is recorded as ``failed`` with the
   reason and the others go on. So is a case that kills its worker process (out of memory, a crash)
   once dask gives it up (``KilledWorker``); its batch neighbours run again, one per task.
@@ -22,25 +26,27 @@ import math
 import time
 import uuid
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from epicycle.errors import ConfigError
 from epicycle.fleet.cases import case_task, cases, record_tasks
+from epicycle.fleet.scheduler import WORKERS_PER_CORE, check_address, max_workers, scheduler_client
 from epicycle.fleet.spec import load_manifest, load_spec
 from epicycle.fleet.store import (
     base_row,
+    case_ids,
     claim,
-    finished,
     recorded,
     remove_stale_temporaries,
+    row_stamps,
     short,
     write_cases,
     write_row,
 )
 from epicycle.fleet.summary import SweepSummary
-from epicycle.fleet.tasks import TaskFn, run_batch, run_case, run_record
+from epicycle.fleet.tasks import EMBEDDED_WORKER, TaskFn, run_batch, run_case, run_record
 
 logger = logging.getLogger(__name__)
 
@@ -51,7 +57,13 @@ Progress = Callable[[int, int, int, float], None]
 # glibc threshold switches off the dynamic mmap threshold, so every large temporary array of a
 # simulation is mmap'd and unmapped again: measured 20 % slower per case. The embedded cluster keeps
 # dask's one-thread BLAS settings and leaves malloc at its defaults (it must be set before spawning).
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+# Its workers leave a Ctrl-C to the client (tasks.dask_setup).
+WORKER_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    EMBEDDED_WORKER: "1",
+}
 
 #: How long the embedded cluster waits for its nanny to bring a killed worker back (see connect).
 KEEP_LOST_WORKERS = "1 day"
@@ -91,7 +103,15 @@ class RunOptions:
         for name in ("workers", "stop_after", "batch"):
             value = getattr(self, name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-                raise ConfigError(f"{name} must be an integer ≥ 1 (got {value!r})")
+                raise ConfigError(f"{name} must be an integer ≥ 1 (got {value!r})", parameter=name)
+        if self.workers > max_workers():
+            raise ConfigError(
+                f"workers = {self.workers}: more than {WORKERS_PER_CORE} per core of this machine "
+                f"({max_workers()}); for more, start a dask cluster and give its scheduler address",
+                parameter="workers",
+            )
+        if self.scheduler is not None:
+            check_address(self.scheduler)
 
 
 def local_cluster(workers: int):
@@ -122,7 +142,7 @@ def connect(options: RunOptions) -> Iterator[Any]:
         yield options.client
         return
     if options.scheduler:
-        with Client(options.scheduler, timeout="20s") as client:
+        with scheduler_client(options.scheduler) as client:
             yield client
         return
     import dask
@@ -138,6 +158,18 @@ def connect(options: RunOptions) -> Iterator[Any]:
                 yield client
         finally:
             cluster.close()
+
+
+@contextlib.contextmanager
+def reached(options: RunOptions) -> Iterator[RunOptions]:
+    """``options`` with the scheduler they name already connected (so that an unreachable one is
+    refused before anything is written); the same options when they hold a client or ask for the
+    embedded cluster (started only when there is a case to run)."""
+    if options.client is not None or not options.scheduler:
+        yield options
+        return
+    with scheduler_client(options.scheduler) as client:
+        yield replace(options, client=client)
 
 
 class _Tally:
@@ -162,10 +194,21 @@ class _Tally:
                 left = self.todo - self.done - self.failed
                 self.progress(self.done, self.failed, left, time.perf_counter() - self.t0)
 
-    def summary(self, total: int, skipped: int, interrupted: bool) -> SweepSummary:
+    def summary(
+        self, total: int, skipped: int, interrupted: bool, on_disk: tuple[set[str], set[str]], out_dir: Path
+    ) -> SweepSummary:
+        """The summary, counted from the rows on disk (``on_disk``: the cases of this invocation
+        with an ok row, with a new failed row): after an interrupt, tasks the client did not hear
+        from may have written theirs."""
+        done, failed = on_disk
+        seen = {case_id for case_id, _ in self.failures}
+        failures = [f for f in self.failures if f[0] in failed]
+        for case_id in sorted(failed - seen):
+            row = recorded(out_dir, case_id)
+            failures.append((case_id, row["reason"] if row else ""))
         wall = time.perf_counter() - self.t0
         return SweepSummary(
-            total, skipped, self.done, self.failed, interrupted, wall, tuple(self.times), tuple(self.failures)
+            total, skipped, len(done), len(failed), interrupted, wall, tuple(self.times), tuple(failures)
         )
 
 
@@ -254,14 +297,24 @@ def execute(
     out_dir = Path(out_dir)
     (out_dir / "cases").mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out_dir)
-    skip = finished(out_dir, options.retry_failed)
+    before = case_ids(out_dir)
+    skip = before["ok"] if options.retry_failed else before["ok"] | before["failed"]
     todo = [t for t in tasks if t["id"] not in skip]
+    ids = {t["id"] for t in todo}
+    stamps = row_stamps(out_dir, ids & before["failed"], "failed")  # failed rows a retry may rewrite
     tally = _Tally(len(todo), options.progress)
     interrupted = False
     if todo:
-        with connect(options) as client:
-            interrupted = _run(client, todo, fn, out_dir, options, tally)
-    return tally.summary(len(tasks), len(tasks) - len(todo), interrupted)
+        try:
+            with connect(options) as client:
+                interrupted = _run(client, todo, fn, out_dir, options, tally)
+        except KeyboardInterrupt:  # while the embedded cluster starts or closes
+            interrupted = True
+    after = case_ids(out_dir)
+    now = row_stamps(out_dir, ids & after["failed"], "failed")
+    failed = {i for i, stamp in now.items() if stamps.get(i) != stamp}
+    on_disk = (ids & after["ok"], failed)
+    return tally.summary(len(tasks), len(tasks) - len(todo), interrupted, on_disk, out_dir)
 
 
 def sweep(
@@ -280,20 +333,27 @@ def sweep(
     Raises
     ------
     ConfigError
-        A malformed spec, or a folder that holds a different sweep.
+        A malformed spec, a folder that holds a different sweep, or a scheduler that does not
+        answer (before anything is written).
     """
     spec, base = load_spec(spec_path)
     all_cases = cases(spec, base)
     out = Path(out_dir)
-    claim(out, Path(spec_path).read_text("utf-8"))
-    write_cases(out, [{"id": c.id, "params": c.params} for c in all_cases])
-    return execute([case_task(c, spec, out) for c in all_cases], task_fn, out, options)
+    with reached(options or RunOptions()) as opts:
+        claim(out, Path(spec_path).read_text("utf-8"))
+        write_cases(out, [{"id": c.id, "params": c.params} for c in all_cases])
+        return execute([case_task(c, spec, out) for c in all_cases], task_fn, out, opts)
 
 
 def fleet_diagnose(
-    manifest: str | Path, out_dir: str | Path, options: RunOptions | None = None
+    manifest: str | Path,
+    out_dir: str | Path,
+    options: RunOptions | None = None,
+    *,
+    task_fn: TaskFn = run_record,
 ) -> SweepSummary:
-    """Diagnose every record of a manifest on the cluster, resumably (one row per record).
+    """Diagnose every record of a manifest on the cluster, resumably (one row per record);
+    ``task_fn`` runs each record on a worker (default :func:`~epicycle.fleet.tasks.run_record`).
 
     Manifest (TOML, see :class:`epicycle.fleet.spec.RecordDefaults` for every key)::
 
@@ -310,10 +370,12 @@ def fleet_diagnose(
     Raises
     ------
     ConfigError
-        A malformed manifest or an invalid configuration of a record, before anything runs.
+        A malformed manifest or an invalid configuration of a record, or a scheduler that does
+        not answer, before anything runs or is written.
     """
     manifest = Path(manifest)
     tasks = record_tasks(load_manifest(manifest), manifest.parent, out_dir)
     out = Path(out_dir)
-    write_cases(out, [{"id": t["id"], "params": {"file": t["file"]}} for t in tasks])
-    return execute(tasks, run_record, out, options)
+    with reached(options or RunOptions()) as opts:
+        write_cases(out, [{"id": t["id"], "params": {"file": t["file"]}} for t in tasks])
+        return execute(tasks, task_fn, out, opts)
