@@ -149,6 +149,9 @@ def test_stream_refusals(cfg, tmp_path, name, start, parameter):
 
 
 def test_simulate_out_streams_and_the_file_loads_like_any_other(capsys, tmp_path, monkeypatch):
+    from epicycle.config import limits
+
+    monkeypatch.setattr(limits, "STREAM_ABOVE_SAMPLES", 100)  # this run of 800 samples streams
     monkeypatch.chdir(tmp_path)
     args = ["simulate", "-p", "paper", "--duration", "0.4", "--fs", "2000", "--out", "run.parquet"]
     assert main([*args, "--set", "solver.chunk=0.05", "--json"]) == 0

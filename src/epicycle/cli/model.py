@@ -113,8 +113,9 @@ def simulate(
     start: Annotated[float | None, typer.Option(help="summary window start, s")] = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Simulate and summarise; optionally save all channels (.parquet and .csv are streamed to
-    disk in bounded memory, whatever the duration)."""
+    """Simulate and summarise; optionally save all channels (.parquet and .csv runs of more than
+    500 000 samples are streamed to disk in bounded memory)."""
+    from epicycle.config import limits
     from epicycle.dynamics.simulation import check_run
     from epicycle.dynamics.simulation import simulate as run
     from epicycle.dynamics.stream import simulate_to_file
@@ -128,16 +129,17 @@ def simulate(
         raise ConfigError(f"--start {start}: the window must start in [0, {duration:g}) s (--duration)")
     cfg = load(config, preset, set_)
     suffix = None if out_path is None else out_path.suffix.lower()
-    check_run(cfg, duration, fs, suffix)  # samples, memory: refused before anything runs
+    streamed = suffix in TABLE_SUFFIXES and round(duration * fs) > limits.STREAM_ABOVE_SAMPLES
+    check_run(cfg, duration, fs, suffix if streamed or suffix == ".json" else None)  # before running
     cb, close = progress_callback(not as_json and err.is_terminal)
     try:
-        if suffix in TABLE_SUFFIXES:
+        if streamed:
             res = simulate_to_file(cfg, duration, fs, out_path, start=start, progress=cb)
         else:
             res = run(cfg, duration, fs, progress=cb)
     finally:
         close()
-    if suffix in TABLE_SUFFIXES:
+    if streamed:
         summary = res.summary
     else:
         if out_path is not None:
