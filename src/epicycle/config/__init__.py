@@ -10,6 +10,7 @@ from epicycle.config.core import (
     load_config,
     load_preset,
     parse_override,
+    read_text,
     validate_config,
 )
 from epicycle.config.defects import ChippedTooth, Crack, Defect, Profile, SinusoidalError, Spall
@@ -50,5 +51,6 @@ __all__ = [
     "load_config",
     "load_preset",
     "parse_override",
+    "read_text",
     "validate_config",
 ]

@@ -46,7 +46,7 @@ from epicycle.config.sections import (
     SolverConfig,
     VibrationConfig,
 )
-from epicycle.errors import ConfigError
+from epicycle.errors import ConfigError, EpicycleError
 
 
 class Config(Section):
@@ -293,20 +293,26 @@ def load_preset(name: str, overrides: dict[str, Any] | None = None) -> Config:
     return validate_config(data, f"preset {name}")
 
 
+def read_text(path: str | Path, what: str = "a TOML file", error: type[EpicycleError] = ConfigError) -> str:
+    """The text of the file ``path``; a file that is missing, a directory, unreadable or not
+    UTF-8 is an ``error`` naming it (``what``: what the file should be, for the message)."""
+    path = Path(path)
+    try:
+        return path.read_text("utf-8")
+    except FileNotFoundError:
+        raise error(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a directory, not {what}") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a text file (not UTF-8)") from None
+    except OSError as err:
+        raise error(f"{path}: cannot read: {err.strerror or err}") from None
+
+
 def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:
     """Load a TOML configuration file (relative file paths inside resolve against its folder)."""
     path = Path(path)
-    try:
-        text = path.read_text("utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a directory, not a TOML file") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text file (not UTF-8)") from None
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read: {err.strerror or err}") from None
-    data = _load_dict(text, str(path), path.parent)
+    data = _load_dict(read_text(path), str(path), path.parent)
     if overrides:
         apply_overrides(data, overrides)
     return validate_config(data, str(path))

@@ -20,7 +20,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
-from epicycle.config import Config, GearSetConfig, format_validation_error
+from epicycle.config import Config, GearSetConfig, format_validation_error, read_text
 from epicycle.errors import DataError, GeometryWarning
 
 
@@ -108,13 +108,7 @@ def load_cases(out_dir: str | Path) -> list[CaseEntry] | None:
     if not path.exists():
         return None
     try:
-        data = json.loads(path.read_text("utf-8"))
-    except IsADirectoryError:
-        raise DataError(f"{path}: is a directory, not the folder's list of cases") from None
-    except UnicodeDecodeError:
-        raise DataError(f"{path}: not a text file (not UTF-8)") from None
-    except OSError as err:
-        raise DataError(f"{path}: cannot read: {err.strerror or err}") from None
+        data = json.loads(read_text(path, "the folder's list of cases", DataError))
     except json.JSONDecodeError as err:
         raise DataError(f"{path}: not valid JSON: {err}") from None
     try:

@@ -30,7 +30,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from epicycle.config import Config, format_validation_error, load_config, load_preset
+from epicycle.config import Config, format_validation_error, load_config, load_preset, read_text
 from epicycle.config.limits import MAX_SWEEP_CASES
 from epicycle.errors import ConfigError
 from epicycle.fleet.checks import simulated_channel, value_problem
@@ -336,15 +336,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     TOML is a :class:`ConfigError` naming it."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text("utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a directory, not a TOML file") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text file (not UTF-8)") from None
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read: {err.strerror or err}") from None
+        return tomllib.loads(read_text(path))
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML: {err}") from None
 
