@@ -92,9 +92,7 @@ def sweep_status(
 ) -> None:
     """Counts of a sweep folder: total, ok, failed, remaining."""
     from epicycle.fleet import status
-    from epicycle.fleet.checks import load_cases
 
-    load_cases(out_dir)  # a broken cases.json: one line naming it
     st = status(out_dir)
     if as_json:
         sys.stdout.write(json.dumps(st) + "\n")
@@ -112,11 +110,9 @@ def sweep_collect(
 ) -> None:
     """Gather the finished rows into one table."""
     from epicycle.fleet import collect
-    from epicycle.fleet.checks import load_cases
     from epicycle.io import TABLE_SUFFIXES
 
     output_file(table, "--out", TABLE_SUFFIXES)
-    load_cases(out_dir)  # a broken cases.json: one line naming it
     out.print(f"wrote {collect(out_dir, table)}")
 
 

@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from epicycle.config import Config, load_config, load_preset
+from epicycle.config import Config
 from epicycle.config.limits import MAX_SIGNAL_BYTES, MAX_SWEEP_CASES, gigabytes
 from epicycle.errors import EpicycleError, ResourceError
-from epicycle.fleet.spec import Manifest, RecordEntry, SweepSpec, resolve, set_field
+from epicycle.fleet.spec import Manifest, SweepSpec, record_config, resolve, set_field
 
 
 @dataclass(frozen=True)
@@ -142,12 +142,6 @@ def case_task(case: Case, spec: SweepSpec, out_dir: str | Path) -> dict[str, Any
     }
 
 
-def _record_config(entry: RecordEntry, folder: Path) -> Config:
-    if entry.config is not None:
-        return load_config(resolve(entry.config, folder), entry.set)
-    return load_preset(entry.preset or "paper", entry.set)
-
-
 def record_tasks(manifest: Manifest, folder: Path, out_dir: str | Path) -> list[dict[str, Any]]:
     """The tasks that diagnose each record of ``manifest`` (file names relative to ``folder``,
     the manifest's folder) and write their rows under ``out_dir``.
@@ -159,7 +153,7 @@ def record_tasks(manifest: Manifest, folder: Path, out_dir: str | Path) -> list[
     """
     tasks = []
     for entry in manifest.entries():
-        cfg = _record_config(entry, folder).model_dump(mode="json")
+        cfg = record_config(entry, folder).model_dump(mode="json")
         file = resolve(entry.file, folder)
         stat = file.stat() if file.exists() else None
         read = entry.read_options()

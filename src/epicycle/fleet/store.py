@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from epicycle.errors import ConfigError, DataError
+from epicycle.fleet.checks import load_cases
 from epicycle.io import atomic_write
 from epicycle.version import __version__
 
@@ -148,9 +149,10 @@ def status(out_dir: str | Path) -> dict[str, int]:
     """Counts of a sweep folder: total cases, finished ok, failed, remaining (from the file
     names alone, so instant for any number of cases)."""
     out = Path(out_dir)
-    if not (out / "cases.json").exists():
+    cases = load_cases(out)
+    if cases is None:
         raise DataError(f"{out}: not a sweep folder (no cases.json)")
-    total = len(json.loads((out / "cases.json").read_text("utf-8")))
+    total = len(cases)
     ids = case_ids(out)
     ok, failed = len(ids["ok"]), len(ids["failed"])
     return {"total": total, "ok": ok, "failed": failed, "remaining": total - ok - failed}
@@ -166,6 +168,7 @@ def collect_table(out_dir: str | Path):
     import pyarrow.parquet as pq
 
     out = Path(out_dir)
+    order = load_cases(out)  # None for a folder without cases.json
     ids = case_ids(out)
     files = [str(row_path(out, i, st)) for st in STATUSES for i in sorted(ids[st])]
     if not files:
@@ -179,9 +182,8 @@ def collect_table(out_dir: str | Path):
         frame = data.to_table().to_pandas()
     except (pa.ArrowException, OSError) as err:
         raise DataError(f"{out}: cannot read the case rows: {err}") from None
-    order = out / "cases.json"
-    if order.exists():
-        rank = {c["id"]: i for i, c in enumerate(json.loads(order.read_text("utf-8")))}
+    if order is not None:
+        rank = {c.id: i for i, c in enumerate(order)}
         frame = (
             frame.assign(_o=frame["case_id"].map(rank)).sort_values("_o", kind="stable").drop(columns="_o")
         )

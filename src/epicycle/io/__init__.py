@@ -15,7 +15,6 @@ from epicycle.io.files import (
     check_writable,
     check_writable_folder,
     read_table_with_metadata,
-    write_table_with_metadata,
 )
 from epicycle.io.inputs import (
     ModelInputs,
@@ -26,7 +25,7 @@ from epicycle.io.inputs import (
     read_torque_series,
 )
 from epicycle.io.records import Recording, read_columns, read_recording
-from epicycle.io.tables import TableStream
+from epicycle.io.tables import TableStream, write_table_with_metadata
 
 __all__ = [
     "FIGURE_FORMATS",

@@ -13,7 +13,7 @@ import numpy as np
 
 from epicycle.errors import DataError
 
-#: The table formats :func:`write_table_with_metadata` writes, by file extension.
+#: The table formats :func:`~epicycle.io.write_table_with_metadata` writes, by file extension.
 TABLE_SUFFIXES = (".parquet", ".csv")
 #: The figure formats :func:`epicycle.plotting.save_figure` writes: file extension to the format
 #: name matplotlib knows (a matplotlib dependency, Pillow, writes JPEG).
@@ -152,39 +152,9 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     return path
 
 
-def write_table_with_metadata(path: str | Path, columns: dict[str, np.ndarray], metadata: str) -> Path:
-    """Write equal-length float columns to ``.parquet`` (metadata in the schema, key ``epicycle``)
-    or ``.csv`` (metadata on a first line ``# epicycle …``), atomically; float64, lossless."""
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        # arrays from the float64 buffers themselves: zero-copy, and pa.table() would import
-        # pandas (0.35 s) only to check whether it was given a DataFrame
-        arrays = []
-        for values in columns.values():
-            v = np.ascontiguousarray(values, dtype=np.float64)
-            arrays.append(pa.Array.from_buffers(pa.float64(), v.size, [None, pa.py_buffer(v)]))
-        table = pa.Table.from_arrays(arrays, names=list(columns))
-        table = table.replace_schema_metadata({b"epicycle": metadata.encode()})
-        # no dictionary encoding: float channels have few repeated values, and trying costs 7×
-        return atomic_write(path, lambda tmp: pq.write_table(table, tmp, use_dictionary=False))
-    if suffix == ".csv":
-        import pandas as pd
-
-        def write_csv(tmp: Path) -> None:
-            with open(tmp, "w", encoding="utf-8", newline="") as fh:
-                fh.write("# epicycle " + metadata + "\n")
-                pd.DataFrame(dict(columns)).to_csv(fh, index=False, float_format="%.17g")
-
-        return atomic_write(path, write_csv)
-    raise DataError(f"{path}: unsupported output type {suffix!r} (use .parquet, .csv or .json)")
-
-
 def read_table_with_metadata(path: str | Path) -> tuple[dict[str, np.ndarray], str]:
-    """Read a file written by :func:`write_table_with_metadata`: its float columns and metadata."""
+    """Read a file written by :func:`~epicycle.io.write_table_with_metadata`: its float columns
+    and metadata."""
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: file not found")

@@ -1,6 +1,7 @@
-"""Tables written piece by piece: the format of :func:`epicycle.io.write_table_with_metadata`
-(float64 columns, the metadata in the Parquet schema under the key ``epicycle`` or on the CSV's
-first line ``# epicycle …``), for a table too long to hold in memory."""
+"""Tables of float64 columns with metadata (in the Parquet schema under the key ``epicycle``, or on
+the CSV's first line ``# epicycle …``; :func:`epicycle.io.read_table_with_metadata` reads them),
+written at once (:func:`write_table_with_metadata`) or piece by piece (:class:`TableStream`), for a
+table too long to hold in memory; both through the same writer."""
 
 from __future__ import annotations
 
@@ -9,13 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from epicycle.errors import DataError
-from epicycle.io.files import TABLE_SUFFIXES
+from epicycle.io.files import TABLE_SUFFIXES, atomic_write
 
 
 class TableStream:
-    """Equal-length float columns appended to ``path`` one piece at a time (each piece of a
-    Parquet file is one row group); :meth:`close` finishes the file. ``suffix`` (``.parquet`` or
-    ``.csv``) gives the format when the path's own suffix does not (a temporary file). The
+    """Equal-length float columns appended to ``path`` one piece at a time (in a Parquet file,
+    each piece of up to 1 Mi rows is one row group); :meth:`close` finishes the file. ``suffix``
+    (``.parquet`` or ``.csv``) gives the format when the path's own suffix does not (a temporary file). The
     columns and the metadata read back as :func:`epicycle.io.read_table_with_metadata` reads a
     table written at once.
 
@@ -63,7 +64,7 @@ class TableStream:
 
             arrays = [pa.Array.from_buffers(pa.float64(), v.size, [None, pa.py_buffer(v)]) for v in values]
             table = pa.Table.from_arrays(arrays, schema=self._writer.schema)
-            self._writer.write_table(table, row_group_size=max(1, table.num_rows))
+            self._writer.write_table(table)  # one row group per piece of up to 1 Mi rows
         else:
             import pandas as pd
 
@@ -79,7 +80,7 @@ class TableStream:
 
             fields = [pa.field(name, pa.float64()) for name in self._names]
             schema = pa.schema(fields, metadata={b"epicycle": self._metadata.encode()})
-            # as write_table_with_metadata: no dictionary encoding of float channels
+            # no dictionary encoding: float channels have few repeated values, and trying costs 7×
             self._writer = pq.ParquetWriter(self.path, schema, use_dictionary=False)
         else:
             self._writer = open(self.path, "w", encoding="utf-8", newline="")
@@ -90,3 +91,18 @@ class TableStream:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+
+
+def write_table_with_metadata(path: str | Path, columns: dict[str, np.ndarray], metadata: str) -> Path:
+    """Write equal-length float columns to ``.parquet`` (metadata in the schema, key ``epicycle``)
+    or ``.csv`` (metadata on a first line ``# epicycle …``), atomically; float64, lossless."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in TABLE_SUFFIXES:
+        raise DataError(f"{path}: unsupported output type {suffix!r} (use .parquet, .csv or .json)")
+
+    def write(tmp: Path) -> None:
+        with TableStream(tmp, metadata, suffix) as table:
+            table.write(columns)
+
+    return atomic_write(path, write)
