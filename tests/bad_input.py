@@ -27,6 +27,16 @@ def snapshot(folder: Path) -> dict[str, tuple[str, int]]:
     return state
 
 
+def place(path: Path, content: str | bytes | None) -> None:
+    """Put a bad input file at ``path``: a folder (``None``), raw bytes, or UTF-8 text."""
+    if content is None:
+        path.mkdir()
+    elif isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, "utf-8")
+
+
 def refused(capsys, folder: Path, args: list[str], needle: str | None = None, code: int = 2) -> str:
     """Run ``epicycle ARGS`` in-process from ``folder`` and assert the error contract.
 

@@ -22,7 +22,7 @@ import annotated_types as at
 import numpy as np
 import pandas as pd
 import pytest
-from bad_input import refused
+from bad_input import place, refused
 
 from epicycle.cli.app import main
 from epicycle.config import Config, load_preset
@@ -273,13 +273,7 @@ CONFIG_FILES = {  # name -> (content: text, bytes or None for a folder, needle)
 )
 def test_a_bad_configuration_file_is_refused(capsys, tmp_path, no_computation, kind, via):
     content, needle = CONFIG_FILES[kind]
-    path = tmp_path / "cfg.toml"
-    if content is None:
-        path.mkdir()
-    elif isinstance(content, bytes):
-        path.write_bytes(content)
-    else:
-        path.write_text(content)
+    place(tmp_path / "cfg.toml", content)
     option = ["--config", "cfg.toml"] if via == "diagnose" else ["cfg.toml"]
     refused(capsys, tmp_path, command(via, tmp_path, option), needle)
 
@@ -358,12 +352,8 @@ def _fitting_short_record(seconds: float) -> pd.DataFrame:
 
 def _write(folder: Path, name: str, content) -> None:
     path = folder / name
-    if content is None:
-        path.mkdir()
-    elif isinstance(content, bytes):
-        path.write_bytes(content)
-    elif isinstance(content, str):
-        path.write_text(content)
+    if content is None or isinstance(content, str | bytes):
+        place(path, content)
     elif name.endswith(".parquet"):
         content.to_parquet(path)
     else:

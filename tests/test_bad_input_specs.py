@@ -27,7 +27,7 @@ import shutil
 import warnings
 
 import pytest
-from bad_input import refused
+from bad_input import place, refused
 
 from epicycle.cli.app import main
 from epicycle.config import load_config, load_preset
@@ -329,13 +329,8 @@ BASES = {
 @pytest.mark.parametrize(("content", "needle"), BASES.values(), ids=BASES)
 def test_a_bad_base_configuration_names_the_spec_and_the_file(tmp_path, capsys, content, needle):
     (tmp_path / "spec.toml").write_text(_spec('preset = "nrel-5mw"', 'file = "gear.toml"'), "utf-8")
-    base = tmp_path / "gear.toml"
-    if content is None:
-        base.mkdir()
-    elif isinstance(content, bytes):
-        base.write_bytes(content)
-    elif content:
-        base.write_text(content, "utf-8")
+    if content != "":  # "": no file
+        place(tmp_path / "gear.toml", content)
     line = refused(capsys, tmp_path, ["sweep", "spec.toml", "--out", "out"], needle)
     assert line.startswith("error: spec.toml: base: ")
 
@@ -483,13 +478,7 @@ def test_a_malformed_manifest_is_refused_before_any_record(tmp_path, capsys, tex
 )
 def test_a_bad_record_configuration_names_the_manifest_and_the_record(tmp_path, capsys, content, needle):
     (tmp_path / "fleet.toml").write_text('[defaults]\nconfig = "g.toml"\n' + RECORD, "utf-8")
-    g = tmp_path / "g.toml"
-    if content is None:
-        g.mkdir()
-    elif isinstance(content, bytes):
-        g.write_bytes(content)
-    else:
-        g.write_text(content, "utf-8")
+    place(tmp_path / "g.toml", content)
     line = refused(capsys, tmp_path, ["fleet", "diagnose", "fleet.toml", "--out", "out"], needle)
     assert line.startswith("error: fleet.toml: records[0]: ")
 
