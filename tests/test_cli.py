@@ -144,3 +144,12 @@ def test_the_cli_restores_the_process_warning_and_logging_setup(capsys):
     run(capsys, "info", "--preset", "paper")
     after = (warnings.showwarning, logging.getLogger("epicycle").handlers[:], warnings.filters[:])
     assert after == before
+
+
+def test_the_command_list_has_one_sentence_per_command(capsys):
+    """``epicycle --help`` lists each command with its docstring's first sentence, not cut at the
+    docstring's own line breaks (before: "runs of more than" ended simulate's line)."""
+    assert main(["--help"]) == 0
+    text = " ".join(capsys.readouterr().out.replace("│", " ").split())  # the box unwrapped
+    assert "runs of more than 500 000 samples are streamed to disk in bounded memory)." in text
+    assert "A planar configuration" not in text  # the second sentence is the command's own help

@@ -80,6 +80,18 @@ app.add_typer(reproduce_app, name="reproduce")
 reproduce_app.command("paper")(reproduce.reproduce_paper_cmd)
 
 
+def _short_helps(*apps: typer.Typer) -> None:
+    """Each command's line in ``--help`` lists: its docstring's first sentence on one line (the
+    docstring's own line breaks would otherwise break the line mid-sentence)."""
+    for group in apps:
+        for info in group.registered_commands:
+            if info.short_help is None and info.callback is not None and info.callback.__doc__:
+                first = " ".join(info.callback.__doc__.split("\n\n", 1)[0].split())
+                info.short_help = first.split(". ", 1)[0].rstrip(".") + "."
+
+
+_short_helps(app, config_app, study_app, sweep_app, fleet_app, reproduce_app)
+
 # ---------------------------------------------------------------------------- entry point
 # the flag that feeds each library parameter an error may name (EpicycleError.parameter)
 FLAGS = {

@@ -147,9 +147,6 @@ def simulate(
     500 000 samples are streamed to disk in bounded memory). A planar configuration (model.dof =
     "planar") runs the planar response at its nominal speed under motor.torque (held in memory)."""
     from epicycle.config import limits
-    from epicycle.dynamics.simulation import check_run
-    from epicycle.dynamics.simulation import simulate as run
-    from epicycle.dynamics.stream import simulate_to_file
     from epicycle.errors import ConfigError
     from epicycle.io import TABLE_SUFFIXES
 
@@ -159,6 +156,10 @@ def simulate(
     if start is not None and not 0 <= start < duration:
         raise ConfigError(f"--start {start}: the window must start in [0, {duration:g}) s (--duration)")
     cfg = load(config, preset, set_)
+    # the model's modules (numba, the kernel) only once the options are known to be good
+    from epicycle.dynamics.simulation import check_run
+    from epicycle.dynamics.simulation import simulate as run
+    from epicycle.dynamics.stream import simulate_to_file
     if cfg.model.dof == "planar":  # the planar response (cli/planar_simulate.py)
         from epicycle.cli.planar_simulate import simulate_planar_command
 
