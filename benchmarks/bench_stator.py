@@ -3,11 +3,16 @@
 Records: ``nrel-5mw-turbine`` with the PMSG (ROSCO, pitch, the compliant low-speed shaft),
 turbulent wind (IEC Kaimal, turbulence intensity ``--ti``) at 8 and 16 m/s mean, ``--duration``
 s at ``--fs`` Hz; healthy (wind seeds 0…``--healthy``−1), with a 20 µm spall on sun tooth 5 and
-with one on tooth 7 of planet 2 (wind seed 0). Only the three phase currents go to the diagnosis,
-with white noise on each **at SNR dB below that phase current's own power** (its mean square:
-``epicycle.diagnosis.stator.phase_current_noise``, over the whole band 0…fs/2), one noise draw
-per record and SNR; the carrier angle is the currents' electrical angle (no tacho), the model
-``nrel-5mw-pmsg`` (the stage and the PMSG, rotor rigid on the carrier: none of the turbine).
+with one on tooth 7 of planet 2 (wind seeds 0…``--defect-seeds``−1). Only the three phase
+currents go to the diagnosis, with white noise on each at SNR dB below the ``--snr-reference``
+(``epicycle.diagnosis.stator_noise``): ``ripple`` (default; the DC-current records' convention)
+the ripple RMS of the current in the rotor frame above the tracking cut, the noise on each dq axis
+SNR dB below it; ``phase`` that phase current's own power (its mean square, the fundamental
+included), over the whole band 0…fs/2. One noise draw per record and SNR; each record's line
+prints the reference used and ``phase/ripple``, the dB by which the phase reference lies above the
+ripple reference for that record (a ripple SNR s is the noise of a phase SNR s + that). The
+carrier angle is the currents' electrical angle (no tacho), the model ``nrel-5mw-pmsg`` (the
+stage and the PMSG, rotor rigid on the carrier: none of the turbine).
 
 Printed per wind speed and SNR: the defects found (detected) and located (the right gear), the
 false alarms among the healthy records, the records answered "not applicable" (refused: a
@@ -15,8 +20,8 @@ healthy one so answered is no alarm, but not diagnosed either), and the null eac
 simulations are kept in ``--cache`` (one ``.npz`` per record; default in the temporary folder)
 so that the SNR sweep reruns only the diagnosis.
 
-    python benchmarks/bench_stator.py                          # 20, 70 and 90 dB, 2 healthy per wind
-    python benchmarks/bench_stator.py --snr 20 60 70 80 90 --healthy 4
+    python benchmarks/bench_stator.py                  # 20 dB (ripple), 3 wind seeds per defect, 4 healthy
+    python benchmarks/bench_stator.py --snr-reference phase --snr 20 60 70 80 90
 """
 
 from __future__ import annotations
@@ -37,7 +42,13 @@ warnings.simplefilter("ignore")
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import DiagnosisSettings, diagnose  # noqa: E402
-from epicycle.diagnosis.stator import STATOR_PHASES, phase_current_noise  # noqa: E402
+from epicycle.diagnosis.stator import STATOR_PHASES  # noqa: E402
+from epicycle.diagnosis.stator_noise import (  # noqa: E402
+    SNR_REFERENCES,
+    ripple_cut_hz,
+    snr_reference_ratio_db,
+    stator_current_noise,
+)
 from epicycle.io import Recording  # noqa: E402
 
 DEFECTS = {
@@ -93,8 +104,16 @@ def diagnosis_model(wind: float, nominal: str):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--wind", type=float, nargs="+", default=[8.0, 16.0])
-    ap.add_argument("--snr", type=float, nargs="+", default=[20.0, 70.0, 90.0])
-    ap.add_argument("--healthy", type=int, default=2, help="healthy records (wind seeds) per wind speed")
+    ap.add_argument("--snr", type=float, nargs="+", default=[20.0])
+    ap.add_argument(
+        "--snr-reference",
+        choices=SNR_REFERENCES,
+        default="ripple",
+        help="what the SNR is below: the rotor-frame current's ripple (as the DC currents') "
+        "or each phase's power",
+    )
+    ap.add_argument("--healthy", type=int, default=4, help="healthy records (wind seeds) per wind speed")
+    ap.add_argument("--defect-seeds", type=int, default=3, help="wind seeds per defect")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--fs", type=float, default=2000.0)
     ap.add_argument("--ti", type=float, default=0.1, help="turbulence intensity")
@@ -112,16 +131,20 @@ def main() -> None:
     rows = []
     for wind in args.wind:
         model = diagnosis_model(wind, args.nominal)
-        runs = [("sun", 0), ("planet", 0)] + [("healthy", s) for s in range(args.healthy)]
+        seeds = range(args.defect_seeds)
+        runs = [(k, s) for k in ("sun", "planet") for s in seeds]
+        runs += [("healthy", s) for s in range(args.healthy)]
         recs = {(kind, seed): record(wind, kind, seed, args) for kind, seed in runs}
         for snr in args.snr:
             found = located = alarms = refused = 0
             for (kind, seed), rec in recs.items():
                 rng = np.random.default_rng(args.seed + seed)
+                phases = {k: rec[k] for k in STATOR_PHASES}
+                ratio = snr_reference_ratio_db(phases, args.fs, ripple_cut_hz(phases, args.fs, model))
                 noisy = Recording(
                     f"{kind}{seed}",
                     args.fs,
-                    phase_current_noise({k: rec[k] for k in STATOR_PHASES}, snr, rng),
+                    stator_current_noise(phases, args.fs, snr, rng, model, reference=args.snr_reference),
                 )
                 t0 = time.perf_counter()
                 r = diagnose(noisy, model, settings=settings)
@@ -134,14 +157,19 @@ def main() -> None:
                     located += r.location == kind
                 why = r.not_applicable_reason if r.status != "diagnosed" else ""
                 ratios = {k: round(v / r.thresholds[k], 2) for k, v in r.statistics.items()}
+                note = getattr(r, "severity_note", None) or ""
                 print(
-                    f"  {wind:g} m/s {snr:g} dB {kind:7s} seed {seed}: {r.status} detected={r.detected} "
-                    f"location={r.location} severity={r.severity} ratios={ratios} ({wall:.0f} s) {why}\n"
+                    f"  {wind:g} m/s {snr:g} dB ({args.snr_reference}; phase/ripple {ratio:.1f} dB) "
+                    f"{kind:7s} seed {seed}: {r.status} detected={r.detected} location={r.location} "
+                    f"severity={r.severity} interval={r.severity_interval} {note} "
+                    f"ratios={ratios} ({wall:.0f} s) {why}\n"
                     f"      null: {r.null_source}",
                     flush=True,
                 )
             rows.append((wind, snr, found, located, alarms, args.healthy, refused, len(recs)))
-    print("\nwind m/s  SNR dB  found/2  located/2  false alarms  not applicable (of all records)")
+    n_def = 2 * args.defect_seeds
+    print(f"\nSNR relative to the {args.snr_reference} reference")
+    print(f"wind m/s  SNR dB  found/{n_def}  located/{n_def}  false alarms  not applicable (of all records)")
     for wind, snr, found, located, alarms, n, refused, total in rows:
         print(f"{wind:8g}  {snr:6g}  {found:7d}  {located:9d}  {alarms:7d}/{n}  {refused:9d}/{total}")
 
