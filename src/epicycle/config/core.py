@@ -307,9 +307,12 @@ def _load_dict(text: str, source: str, base_dir: Path | None, depth: int = 0) ->
         for section, key in turbine_files:
             table = data.get(section)  # a turbine's files (config/turbine.py)
             targets += [(table, key)] if isinstance(table, dict) else []
-        rotor = data.get("rotor")
+        rotor, gen = data.get("rotor"), data.get("generator")
         if isinstance(rotor, dict) and isinstance(rotor.get("deck"), str) and ":" not in rotor["deck"]:
             targets.append((rotor, "deck"))
+        discon = gen.get("discon_file") if isinstance(gen, dict) else None
+        if isinstance(discon, str) and ":" not in discon:  # the controller a PMSG runs under
+            targets.append((gen, "discon_file"))
         defects = data.get("defects")  # wrong types are the validation's to report, below
         targets += [(d, "file") for d in defects if isinstance(d, dict)] if isinstance(defects, list) else []
         for table, key in targets:

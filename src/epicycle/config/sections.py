@@ -224,6 +224,13 @@ class GeneratorConfig(Section):
         description="constant torque demand on the generator shaft, N·m (positive brakes); a "
         "discrete controller may write the parameter generator_torque_demand between chunks",
     )
+    discon_file: str | None = Field(
+        default=None,
+        description="pmsg: the ROSCO parameter file (DISCON.IN) of the turbine controller the "
+        "generator runs under, or 'rosco:CASE' for a case the rosco package ships; its generator "
+        "speeds VS_MinOMSpd…VS_RefSpd are the speeds the diagnosis finds plausible (a [rotor] "
+        "configuration uses its own controller's); none: ±25 % of the nominal speed",
+    )
 
     @model_validator(mode="after")
     def _check_kind(self) -> GeneratorConfig:

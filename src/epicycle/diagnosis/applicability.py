@@ -8,8 +8,20 @@ The checks, each with its tolerance (module constants):
    :func:`~epicycle.diagnosis.analysis.analyse` keeps, or the mesh harmonic ``l`` the speed is read
    from if higher). Before the speed is known (no carrier angle), a rate that would fail even at
    0.75 × the nominal speed (the slowest plausible) is refused at once.
-2. **Speed.** The carrier turns forwards and within ±25 % of the configuration's nominal speed
-   (when it has one).
+2. **Speed.** The carrier turns forwards, at a speed the machine runs at (:func:`speed_band`).
+   A wind turbine's speed is set by its controller and rotor, not by one nominal point: in region
+   2 it follows the wind at the optimal tip-speed ratio (at 8 m/s the NREL 5 MW turns 25 % below
+   rated), in region 3 the pitch holds it at rated, and below cut-in it does not generate. For a
+   configuration with a ``[rotor]`` (its ``turbine_controller.discon_file`` or the deck's
+   ``DISCON.IN``) or a PMSG that names its controller (``generator.discon_file``) the plausible
+   mean carrier speeds are the controller's generator speeds from its minimum ``VS_MinOMSpd`` to
+   its rated ``max(VS_RefSpd, PC_RefSpd)``, read with ROSCO's reader
+   (:func:`epicycle.io.turbine.read_discon`) and cast to the carrier through the gear ratio,
+   widened by ±10 % (``TURBINE_MARGIN``: the mean speed of a record never leaves that range
+   in the controller's own simulation, 16 m/s turbulent records averaging within 0.06 % of
+   rated; the margin absorbs the speed estimate's and a retuned controller's spread, and it
+   stays far from half the minimum). Every other configuration (the DC rigs): within ±25 % of
+   its nominal speed, when it has one.
 3. **Mesh line.** The mesh harmonic ``l·f_m`` that reaches the shafts (``l·Z_s ≡ 0 mod N``) stands
    in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins)
    at least 15 dB over the median spectrum around it. A noise spectrum's largest bin among the
@@ -37,6 +49,7 @@ The checks return reasons, one short phrase each, empty when the record fits.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -54,6 +67,7 @@ __all__ = [
     "mesh_line_misfit",
     "misfits",
     "sample_rate_misfit",
+    "speed_band",
     "speed_misfit",
 ]
 
@@ -61,6 +75,7 @@ __all__ = [
 MODEL_CURRENTS = ("motor_current", "generator_current", STATOR_SIGNAL)
 RATE_MARGIN = 2.5  # fs ≥ 2.5 × the top of the analysis band
 SPEED_RANGE = 0.25  # the carrier within ±25 % of the nominal speed
+TURBINE_MARGIN = 0.10  # a turbine's carrier within its controller's speeds, widened by ±10 %
 LINE_TOLERANCE = 0.01  # the mesh line within ±1 % of where the kinematics put it
 LINE_BINS = 3  # ... and at least ±3 bins
 LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum around it
@@ -98,6 +113,72 @@ def _nominal_carrier_hz(config) -> float | None:
     return report(config).frequencies_hz.get("carrier")
 
 
+@dataclass(frozen=True)
+class SpeedBand:
+    """The mean carrier speeds (Hz) a configuration's machine plausibly runs at, and where that
+    range comes from (one phrase, for the refusal's message)."""
+
+    low_hz: float
+    high_hz: float
+    source: str
+
+
+def _controller_file(config) -> str | None:
+    """The ROSCO parameter file whose speeds bound the machine's: a turbine's own controller, or
+    the one a PMSG names (``generator.discon_file``); None for neither."""
+    from epicycle.io.turbine import DISCON_FILE, case_folder
+
+    if config.rotor is not None:
+        ctrl = config.turbine_controller
+        if ctrl is not None and ctrl.discon_file is not None:
+            return ctrl.discon_file
+        return str(case_folder(config.rotor.deck) / DISCON_FILE)
+    gen = config.generator
+    named = gen.discon_file if gen.enabled and gen.kind == "pmsg" else None
+    if named is not None and named.startswith("rosco:"):
+        return str(case_folder(named) / DISCON_FILE)
+    return named
+
+
+def speed_band(config) -> SpeedBand | None:
+    """The plausible mean carrier speeds of ``config`` (see the module text, check 2): a turbine's
+    controller's minimum to rated speed ±10 %, otherwise ±25 % of the nominal speed; None when
+    the configuration has neither (no nominal speed).
+
+    Raises
+    ------
+    DataError, ResourceError
+        The controller's file is missing or unreadable, or `rosco` is not installed.
+    """
+    path = _controller_file(config)
+    if path is None:
+        nominal = _nominal_carrier_hz(config)
+        if nominal is None:
+            return None
+        return SpeedBand(
+            (1 - SPEED_RANGE) * nominal,
+            (1 + SPEED_RANGE) * nominal,
+            f"±{100 * SPEED_RANGE:.0f} % of the config's nominal {nominal:.4g} Hz",
+        )
+    from pathlib import Path
+
+    from epicycle.io.turbine import read_discon
+
+    d = read_discon(str(path))
+    gs = config.gear_set
+    r_out = 1.0 + gs.ring_teeth / gs.sun_teeth if config.model.drive == "carrier" else 1.0
+    ratio = float(config.generator.gear_ratio) * r_out  # generator turns per carrier turn
+    w_min, w_rated = float(d["VS_MinOMSpd"]), max(float(d["VS_RefSpd"]), float(d["PC_RefSpd"]))
+    hz = 1.0 / (2 * math.pi * ratio)
+    return SpeedBand(
+        (1 - TURBINE_MARGIN) * w_min * hz,
+        (1 + TURBINE_MARGIN) * w_rated * hz,
+        f"the turbine controller's generator speeds VS_MinOMSpd {w_min:.4g} to rated {w_rated:.4g} "
+        f"rad/s ({Path(path).parent.name}/{Path(path).name}) ÷ {ratio:.4g} to the carrier, "
+        f"±{100 * TURBINE_MARGIN:.0f} %",
+    )
+
+
 def _band_top(config, carrier_hz: float, settings: DiagnosisSettings) -> float:
     """The highest frequency the diagnosis reads at ``carrier_hz``, Hz."""
     harmonics = max(settings.mesh_harmonics, _mesh_harmonic(config))
@@ -110,8 +191,8 @@ def sample_rate_misfit(
     """Why ``fs`` does not cover the analysis band at ``carrier_hz`` (before the speed is known,
     ``None``: at the slowest plausible speed, the message quoting the nominal), or None when it does."""
     if carrier_hz is None:
-        nominal = _nominal_carrier_hz(config)
-        if nominal is None or fs >= RATE_MARGIN * _band_top(config, (1 - SPEED_RANGE) * nominal, settings):
+        nominal, band = _nominal_carrier_hz(config), speed_band(config)
+        if nominal is None or band is None or fs >= RATE_MARGIN * _band_top(config, band.low_hz, settings):
             return None
         carrier_hz, where = nominal, "at the config's nominal speed"
     elif fs >= RATE_MARGIN * _band_top(config, carrier_hz, settings):
@@ -127,17 +208,23 @@ def sample_rate_misfit(
 
 
 def speed_misfit(config, carrier_hz: float, source: str) -> str | None:
-    """Why the carrier frequency is implausible for ``config`` (not forwards, or beyond ±25 % of
-    the nominal), or None."""
+    """Why the carrier frequency is implausible for ``config`` (not forwards, or outside
+    :func:`speed_band`), or None."""
     if not (math.isfinite(carrier_hz) and carrier_hz > 0):
         return f"the carrier does not turn forwards ({carrier_hz:.4g} Hz from the {source})"
-    nominal = _nominal_carrier_hz(config)
-    if nominal is not None and abs(carrier_hz / nominal - 1) > SPEED_RANGE:
+    band = speed_band(config)
+    if band is None or band.low_hz <= carrier_hz <= band.high_hz:
+        return None
+    if _controller_file(config) is None:  # the DC rigs' message, as before
+        nominal = _nominal_carrier_hz(config)
         return (
             f"carrier {carrier_hz:.4g} Hz (from the {source}) is {100 * (carrier_hz / nominal - 1):+.0f} % "
             f"off the config's nominal {nominal:.4g} Hz (plausible within ±{100 * SPEED_RANGE:.0f} %)"
         )
-    return None
+    return (
+        f"carrier {carrier_hz:.4g} Hz (from the {source}) is outside the plausible "
+        f"{band.low_hz:.4g}–{band.high_hz:.4g} Hz: {band.source}"
+    )
 
 
 def _spectra(recording, config, settings: DiagnosisSettings, f_line: float) -> tuple[list, float, bool]:

@@ -12,7 +12,7 @@ import numpy as np
 
 from epicycle.diagnosis.analysis import analyse, check_length
 from epicycle.diagnosis.angle import angle_frame, carrier_angle
-from epicycle.diagnosis.applicability import SPEED_RANGE, check_channels, misfits
+from epicycle.diagnosis.applicability import check_channels, misfits, speed_band
 from epicycle.diagnosis.baselines import null_from_baselines
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
 from epicycle.diagnosis.planets import (
@@ -36,7 +36,6 @@ from epicycle.diagnosis.stator_profile import (
     stator_profile_recording,
     stator_torque,
 )
-from epicycle.dynamics.nominal import report
 from epicycle.errors import ConfigError, DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
 
@@ -129,9 +128,9 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     check_channels(recording)
     carrier_hz, source, misfit = math.nan, "not estimated", misfits(recording, config, settings)
     if not misfit:
-        nominal = report(config).frequencies_hz.get("carrier")
-        if nominal is not None and nominal > 0:  # too short even at the fastest plausible speed
-            check_length(recording, config, (1 + SPEED_RANGE) * nominal)
+        band = speed_band(config)
+        if band is not None and band.high_hz > 0:  # too short even at the fastest plausible speed
+            check_length(recording, config, band.high_hz)
         carrier_hz, source = estimate_carrier_hz(recording, config)
         misfit = misfits(recording, config, settings, carrier_hz, source)
     if misfit:
