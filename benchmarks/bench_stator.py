@@ -114,6 +114,7 @@ def main() -> None:
     )
     ap.add_argument("--healthy", type=int, default=4, help="healthy records (wind seeds) per wind speed")
     ap.add_argument("--defect-seeds", type=int, default=3, help="wind seeds per defect")
+    ap.add_argument("--kinds", nargs="+", choices=("sun", "planet"), default=["sun", "planet"])
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--fs", type=float, default=2000.0)
     ap.add_argument("--ti", type=float, default=0.1, help="turbulence intensity")
@@ -132,7 +133,7 @@ def main() -> None:
     for wind in args.wind:
         model = diagnosis_model(wind, args.nominal)
         seeds = range(args.defect_seeds)
-        runs = [(k, s) for k in ("sun", "planet") for s in seeds]
+        runs = [(k, s) for k in args.kinds for s in seeds]
         runs += [("healthy", s) for s in range(args.healthy)]
         recs = {(kind, seed): record(wind, kind, seed, args) for kind, seed in runs}
         for snr in args.snr:
@@ -157,7 +158,7 @@ def main() -> None:
                     located += r.location == kind
                 why = r.not_applicable_reason if r.status != "diagnosed" else ""
                 ratios = {k: round(v / r.thresholds[k], 2) for k, v in r.statistics.items()}
-                note = getattr(r, "severity_note", None) or ""
+                note = r.severity_note
                 print(
                     f"  {wind:g} m/s {snr:g} dB ({args.snr_reference}; phase/ripple {ratio:.1f} dB) "
                     f"{kind:7s} seed {seed}: {r.status} detected={r.detected} location={r.location} "
@@ -167,7 +168,7 @@ def main() -> None:
                     flush=True,
                 )
             rows.append((wind, snr, found, located, alarms, args.healthy, refused, len(recs)))
-    n_def = 2 * args.defect_seeds
+    n_def = len(args.kinds) * args.defect_seeds
     print(f"\nSNR relative to the {args.snr_reference} reference")
     print(f"wind m/s  SNR dB  found/{n_def}  located/{n_def}  false alarms  not applicable (of all records)")
     for wind, snr, found, located, alarms, n, refused, total in rows:

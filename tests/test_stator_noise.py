@@ -4,13 +4,20 @@ scaling of per-phase noise, checked numerically."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
 from epicycle import load_preset
-from epicycle.diagnosis.stator import STATOR_PHASES, park_vector, phase_current_noise
+from epicycle.diagnosis import DiagnosisResult, DiagnosisSettings, diagnose
+from epicycle.diagnosis.stator import (
+    STATOR_PHASES,
+    electrical_turns_per_carrier_turn,
+    park_vector,
+    phase_current_noise,
+)
 from epicycle.diagnosis.stator_noise import (
     DQ_PER_PHASE,
     dq_ripple_rms,
@@ -19,8 +26,10 @@ from epicycle.diagnosis.stator_noise import (
     snr_reference_ratio_db,
     stator_current_noise,
 )
+from epicycle.diagnosis.stator_profile import severity_withheld
 from epicycle.diagnosis.swing import ripple_rms
-from epicycle.errors import ConfigError
+from epicycle.errors import ConfigError, DataError
+from epicycle.io import Recording
 
 FS = 2000.0
 N = 120_000  # 60 s
@@ -105,3 +114,46 @@ def test_unknown_reference_is_refused(record):
             phases, FS, 20.0, np.random.default_rng(0), load_preset("nrel-5mw-pmsg"), reference="dc"
         )
     assert err.value.parameter == "reference"
+    t = np.arange(N) / FS
+    steady = {
+        k: 1500.0 * np.cos(2 * np.pi * 58.7 * t - n * 2 * np.pi / 3) for n, k in enumerate(STATOR_PHASES)
+    }
+    with pytest.raises(DataError, match="no ripple") as err:
+        stator_current_noise(steady, FS, 20.0, np.random.default_rng(0), load_preset("nrel-5mw-pmsg"))
+    assert err.value.parameter == "reference"
+
+
+def test_severity_withheld_only_for_a_varying_speed_without_the_turbine():
+    pmsg = load_preset("nrel-5mw-pmsg")
+    why = severity_withheld(pmsg, 0.04)
+    assert why.startswith("severity withheld") and "±4.0 %" in why and "nrel-5mw-pmsg" in why
+    assert severity_withheld(pmsg, 0.004) == ""  # constant speed: the model's own case, sized
+    turbine = load_preset("nrel-5mw-turbine")
+    assert severity_withheld(turbine, 0.04) == ""  # a model with the turbine around the gearbox
+
+
+def test_stator_record_at_varying_speed_is_not_given_a_wrong_size():
+    """Phase currents whose carrier speed swings ±3 % (0.1 Hz) with a 5 mrad phase modulation at
+    the sun's defect order on the electrical angle and a 0.2 % ripple on i_q, noise 20 dB below
+    that ripple (a draw the diagnosis is not told), diagnosed with the stage-and-PMSG model: the
+    defect is found on the sun, and its size is withheld with the reason — in the result, its
+    report and its JSON — not given as a number. (On 60 s turbulent turbine records the fit gave
+    0.05–2.5 µm for 20 µm sun spalls: benchmarks/bench_stator.py, docs/generator.md.)"""
+    pmsg = load_preset("nrel-5mw-pmsg")
+    fs, duration, f_c = 500.0, 12.0, 0.2016
+    t = np.arange(int(duration * fs)) / fs
+    theta_c = 2 * np.pi * f_c * (t + 0.03 / (2 * np.pi * 0.1) * np.sin(2 * np.pi * 0.1 * t))
+    theta_e = electrical_turns_per_carrier_turn(pmsg) * theta_c
+    theta_e += 5e-3 * sum(np.sin(3 * k * 56 / 19 * theta_c) for k in range(2, 11))  # the sun family
+    theta_e += 2e-3 * np.sin(3 * 56 * theta_c)  # the mesh line the model expects (3 f_mesh)
+    iq = 1500.0 * (1 + 0.002 * np.sin(2 * np.pi * 3.0 * t))
+    phases = {k: iq * np.cos(theta_e - n * 2 * np.pi / 3) for n, k in enumerate(STATOR_PHASES)}
+    noisy = stator_current_noise(phases, fs, 20.0, np.random.default_rng(41), pmsg)
+    res = diagnose(Recording("swing", fs, noisy), pmsg, settings=DiagnosisSettings(realizations=40))
+    assert res.detected and res.location == "sun" and "(±2.8 %)" in res.speed_text
+    if res.severity is not None:  # a size, then its interval covers what the model would need
+        pytest.fail(f"a size was given: {res.severity}")
+    assert res.severity_note.startswith("severity withheld") and "rigid on the carrier" in res.severity_note
+    assert res.severity_interval is None and res.te_area is None and res.crack_equivalent is None
+    assert "Severity: severity withheld" in res.to_markdown()
+    assert DiagnosisResult.from_dict(json.loads(res.to_json())).severity_note == res.severity_note

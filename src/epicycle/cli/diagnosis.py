@@ -145,6 +145,8 @@ def diagnose_cmd(
         if res.severity is not None:
             lo, hi = res.severity_interval
             out.print(f"severity ({res.severity_kind}): {res.severity:.3g} [{lo:.3g}, {hi:.3g}]")
+        if res.severity_note:
+            out.print(f"severity: {res.severity_note}")
         if res.te_area_text:
             out.print(f"TE area per engagement (shape-independent): {res.te_area_text}")
         if res.crack_text:

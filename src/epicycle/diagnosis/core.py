@@ -33,6 +33,7 @@ from epicycle.diagnosis.stator import is_stator_record, stator_record
 from epicycle.diagnosis.stator_profile import (
     at_record_load,
     follows_torque,
+    severity_withheld,
     stator_profile_recording,
     stator_torque,
 )
@@ -113,7 +114,8 @@ def diagnose(
 
 
 def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(), bins=1) -> DiagnosisResult:
-    if is_stator_record(full):  # a PMSG's phase currents: Park's vector and its electrical angle
+    stator = is_stator_record(full)
+    if stator:  # a PMSG's phase currents: Park's vector and its electrical angle
         phases, full = full, stator_record(full, config)  # (checks the phases and the PMSG)
         config = at_record_load(config, stator_torque(phases, config))  # the record's mean load
     if full.carrier_angle is not None and settings.planet1_angle_deg:
@@ -177,7 +179,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         else f"not applicable: the defect is located on the {location}"
     )
     size = interval = planet = crack = estimate = None
-    if detected:
+    withheld = severity_withheld(config, frame.variation) if detected and stator else ""
+    if detected and not withheld:
         estimate = severity(
             in_angle, at_speed, location, a, settings, sim_duration, sim_fs, chans, frame, along=drive
         )
@@ -196,6 +199,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         severity=size,
         severity_interval=interval,
         severity_kind=SEVERITY_KIND,
+        severity_note=withheld,
         crack_equivalent=crack,
         severity_noise_interval=None if estimate is None else estimate.noise_interval,
         te_area=None if estimate is None else estimate.te_area,

@@ -81,6 +81,9 @@ class DiagnosisResult(Result):
     # what the thresholds rest on: the model's null (which healthy model, which noise) or the
     # healthy baselines of the record's operating cell (epicycle.diagnosis.baselines)
     null_source: str = ""
+    # why a detected defect has no size (empty when it has one or none was asked for): a stator
+    # record whose drivetrain the model is not (epicycle.diagnosis.stator_profile.severity_withheld)
+    severity_note: str = ""
 
     @classmethod
     def not_applicable(
@@ -124,6 +127,7 @@ class DiagnosisResult(Result):
             "severity": self.severity,
             "severity_interval": list(self.severity_interval) if self.severity_interval else None,
             "severity_kind": self.severity_kind,
+            "severity_note": self.severity_note,
             "crack_equivalent": list(self.crack_equivalent) if self.crack_equivalent else None,
             "severity_noise_interval": _listed(self.severity_noise_interval),
             "te_area": self.te_area,
@@ -164,6 +168,7 @@ class DiagnosisResult(Result):
             severity=_optional_float(data["severity"]),
             severity_interval=interval,  # type: ignore[arg-type]
             severity_kind=data["severity_kind"],
+            severity_note=data.get("severity_note", ""),
             statistics=numbers(data["statistics"]),
             thresholds=numbers(data["thresholds"]),
             carrier_hz=to_float(data["carrier_hz"]),
@@ -288,6 +293,8 @@ class DiagnosisResult(Result):
                     f"Severity ({self.severity_kind}): {self.severity:.3g} (95 % interval "
                     f"{lo:.3g} – {hi:.3g})."
                 )
+            if self.severity_note:
+                lines.append(f"Severity: {self.severity_note}.")
             if self.severity_noise_interval is not None:
                 lo, hi = self.severity_noise_interval
                 lines.append(f"From the record's noise alone the interval would be {lo:.3g} – {hi:.3g}.")

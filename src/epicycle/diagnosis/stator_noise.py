@@ -26,7 +26,11 @@ noise of ``√(2/3)·σ`` on each rotor-frame axis (``(4 + 1 + 1)/9·σ²`` on `
 ``σ = R·10^(−SNR/20)/√(2/3)`` on each phase. :func:`snr_reference_ratio_db` is the difference of
 the two references: a ripple SNR ``s`` puts on the phases the noise of a phase SNR
 ``s + ratio``. On the turbulent 60 s ``nrel-5mw-turbine`` records (TI 0.1) the ratio is 46–56 dB
-(``benchmarks/bench_stator.py`` prints it per record).
+(``benchmarks/bench_stator.py`` prints it per record): 20 dB referred to the ripple is 66–76 dB
+referred to the phase power. The ripple there is the converter following ROSCO's torque demand
+through the turbulence; the gears' own modulation of the currents is in their *phase* (the
+electrical angle), which the rotor frame takes out. Behind a constant demand the rotor-frame
+current has no ripple at all, and the ripple reference is refused (:func:`stator_current_noise`).
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ import math
 
 import numpy as np
 
-from epicycle.errors import ConfigError
+from epicycle.errors import ConfigError, DataError
 
 SNR_REFERENCES = ("ripple", "phase")
 DQ_PER_PHASE = math.sqrt(2.0 / 3.0)  # a rotor-frame axis's noise σ over each phase's (amplitude-invariant)
@@ -122,6 +126,10 @@ def stator_current_noise(
     ------
     ConfigError
         For a reference other than :data:`SNR_REFERENCES`.
+    DataError
+        With the ripple reference, when the rotor-frame current has no ripple (below 1e-9 of its
+        mean magnitude: a converter holding a constant demand, as ``nrel-5mw-pmsg`` at constant
+        speed, 1e-10 A on 1500 A): the reference would put no noise on the record.
 
     Examples
     --------
@@ -145,5 +153,12 @@ def stator_current_noise(
     if reference == "phase":
         return phase_current_noise(phases, snr_db, rng)
     ripple = dq_ripple_rms(phases, fs, ripple_cut_hz(phases, fs, config), electrical_angle)
+    level = float(np.mean(np.abs(_park(phases))))
+    if not ripple > 1e-9 * level:
+        raise DataError(
+            f"the current in the rotor frame has no ripple above the tracking cut ({ripple:.3g} A on "
+            f"{level:.4g} A): an SNR referred to it is no noise; use the phase reference",
+            parameter="reference",
+        )
     sigma = ripple * 10 ** (-snr_db / 20) / DQ_PER_PHASE
     return {k: np.asarray(x, float) + rng.normal(scale=sigma, size=np.size(x)) for k, x in phases.items()}

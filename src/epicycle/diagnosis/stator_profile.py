@@ -144,3 +144,25 @@ def stator_profile_recording(
         "the healthy model at the record's mean load driven by the rotor torque that follows the "
         f"record's speed profile (to {100 * miss:.2g} % RMS)"
     )
+
+
+def severity_withheld(config, variation: float) -> str:
+    """Why the size of a defect found in a PMSG's stator currents is not given (empty when it is):
+    the severity fit runs ``config`` at the record's mean speed and load, and a model with no
+    turbine around the gearbox (no ``[rotor]``) has its rotor rigid on the carrier. A record whose
+    carrier speed varies by more than ±0.5 % (``variation``, half the range over the mean) was taken
+    behind a varying drive — a turbine in wind, its rotor on a compliant low-speed shaft — whose
+    transfer from the mesh to the generator is not the model's (measured on ``nrel-5mw-turbine``,
+    docs/generator.md). The detection and the location stand; the size would be a wrong number."""
+    from epicycle.diagnosis.profile import PROFILE_MIN_VARIATION
+
+    if config.rotor is not None or not variation > PROFILE_MIN_VARIATION:
+        return ""
+    return (
+        f"severity withheld: the record's speed varies by ±{100 * variation:.1f} % (a turbine in wind), "
+        f"and the severity fit would run the model{' ' + config.name if config.name else ''} at the mean "
+        "speed with its rotor "
+        "rigid on the carrier, not on a compliant low-speed shaft: on nrel-5mw-turbine records its "
+        "sun-family power per µm² was 3.5 to 3e6 times the turbine's line by line, and its sizes of "
+        "20 µm spalls 0.05–106 µm (docs/generator.md)"
+    )
