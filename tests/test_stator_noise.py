@@ -30,6 +30,7 @@ from epicycle.diagnosis.stator_profile import severity_withheld
 from epicycle.diagnosis.swing import ripple_rms
 from epicycle.errors import ConfigError, DataError
 from epicycle.io import Recording
+from epicycle.report.diagnosis import withheld
 
 FS = 2000.0
 N = 120_000  # 60 s
@@ -156,4 +157,5 @@ def test_stator_record_at_varying_speed_is_not_given_a_wrong_size():
     assert res.severity_note.startswith("severity withheld") and "rigid on the carrier" in res.severity_note
     assert res.severity_interval is None and res.te_area is None and res.crack_equivalent is None
     assert "Severity: severity withheld" in res.to_markdown()
+    assert any(item.startswith("Severity: severity withheld") for item in withheld(res))  # the HTML report
     assert DiagnosisResult.from_dict(json.loads(res.to_json())).severity_note == res.severity_note

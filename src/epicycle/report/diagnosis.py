@@ -36,7 +36,8 @@ def withheld(res: DiagnosisResult) -> list[str]:
         if res.planet is None and res.location == "planet":
             items.append(f"Planet: not named — {res.planet_reason}.")
         if res.severity is None:
-            items.append("Severity: not sized (no severity model applies to this record).")
+            why = res.severity_note or "not sized (no severity model applies to this record)"
+            items.append(f"Severity: {why}.")
         if res.crack_equivalent is not None and res.crack_equivalent[0] >= MAX_CRACK_LOSS:
             items.append(f"Root crack: {res.crack_text}.")
     if res.speed_source.startswith("tacholess"):
