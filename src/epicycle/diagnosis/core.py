@@ -12,7 +12,7 @@ import numpy as np
 
 from epicycle.diagnosis.analysis import analyse, check_length
 from epicycle.diagnosis.angle import angle_frame, carrier_angle
-from epicycle.diagnosis.applicability import SPEED_RANGE, check_channels, misfits
+from epicycle.diagnosis.applicability import check_channels, misfits, speed_band
 from epicycle.diagnosis.baselines import null_from_baselines
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
 from epicycle.diagnosis.planets import (
@@ -33,10 +33,10 @@ from epicycle.diagnosis.stator import is_stator_record, stator_record
 from epicycle.diagnosis.stator_profile import (
     at_record_load,
     follows_torque,
+    severity_withheld,
     stator_profile_recording,
     stator_torque,
 )
-from epicycle.dynamics.nominal import report
 from epicycle.errors import ConfigError, DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
 
@@ -114,7 +114,8 @@ def diagnose(
 
 
 def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(), bins=1) -> DiagnosisResult:
-    if is_stator_record(full):  # a PMSG's phase currents: Park's vector and its electrical angle
+    stator = is_stator_record(full)
+    if stator:  # a PMSG's phase currents: Park's vector and its electrical angle
         phases, full = full, stator_record(full, config)  # (checks the phases and the PMSG)
         config = at_record_load(config, stator_torque(phases, config))  # the record's mean load
     if full.carrier_angle is not None and settings.planet1_angle_deg:
@@ -129,9 +130,9 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     check_channels(recording)
     carrier_hz, source, misfit = math.nan, "not estimated", misfits(recording, config, settings)
     if not misfit:
-        nominal = report(config).frequencies_hz.get("carrier")
-        if nominal is not None and nominal > 0:  # too short even at the fastest plausible speed
-            check_length(recording, config, (1 + SPEED_RANGE) * nominal)
+        band = speed_band(config)
+        if band is not None and band.high_hz > 0:  # too short even at the fastest plausible speed
+            check_length(recording, config, band.high_hz)
         carrier_hz, source = estimate_carrier_hz(recording, config)
         misfit = misfits(recording, config, settings, carrier_hz, source)
     if misfit:
@@ -178,7 +179,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         else f"not applicable: the defect is located on the {location}"
     )
     size = interval = planet = crack = estimate = None
-    if detected:
+    withheld = severity_withheld(config, frame.variation) if detected and stator else ""
+    if detected and not withheld:
         estimate = severity(
             in_angle, at_speed, location, a, settings, sim_duration, sim_fs, chans, frame, along=drive
         )
@@ -197,6 +199,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         severity=size,
         severity_interval=interval,
         severity_kind=SEVERITY_KIND,
+        severity_note=withheld,
         crack_equivalent=crack,
         severity_noise_interval=None if estimate is None else estimate.noise_interval,
         te_area=None if estimate is None else estimate.te_area,
