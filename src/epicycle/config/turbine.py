@@ -8,9 +8,14 @@ compiled ``libdiscon``, or fixed demands) sets the generator torque demand and t
 between integration chunks. Every unset turbine value (``None``) is read from the turbine's own
 files (:mod:`epicycle.io.turbine`: the ElastoDyn deck, ``DISCON.IN``, the Cp/Ct/Cq table).
 
-Left out, and stated: the high-speed shaft is rigid (no compliance between the stage's output
-member and the generator); the rest of the gearbox is a ratio (``generator.gear_ratio``) and the
-generator's inertia cast through it.
+The rest of the gearbox is a ratio (``generator.gear_ratio``). The high-speed shaft is rigid by
+default (``drivetrain.hss_stiffness = None``: the generator's inertia cast through the ratio onto the
+stage's output member, the model of every run before it existed, unchanged bit for bit); a
+stiffness (N·m/rad on the generator shaft) makes the generator rotor its own degree of freedom on a
+spring-damper ``T_hss = k_h·(G·θ_out − θ_g) + c_h·(G·ω_out − ω_g)``
+(:mod:`epicycle.dynamics.drivetrain`). The NREL 5 MW ElastoDyn deck has no high-speed-shaft
+compliance (its ``DTTorSpr`` is the whole drivetrain's, cast to the low-speed shaft), so the
+presets keep it rigid; docs/wind-turbine.md gives a worked value, labelled an assumption.
 
 Examples
 --------
@@ -105,6 +110,15 @@ class DrivetrainConfig(Section):
         description="on the generator shaft, kg·m², cast to the output member through generator.gear_ratio; "
         "default ElastoDyn GenIner",
     )
+    hss_stiffness: Positive | None = Field(
+        default=None,
+        description="high-speed shaft (stage output to generator), N·m/rad on the generator shaft; "
+        "None = rigid (the generator's inertia on the stage's output member, as the NREL 5 MW deck)",
+    )
+    hss_damping: NonNegative = Field(
+        default=0.0,
+        description="high-speed shaft damping, N·m·s/rad on the generator shaft (with hss_stiffness)",
+    )
     ideal_generator: bool = Field(
         default=True,
         description="the generator torque equals the demand (an ideal torque-following generator "
@@ -180,4 +194,17 @@ def turbine_violation(config) -> str | None:
         )
     if config.load.torque != 0.0:
         return "with a [rotor] the generator is the load: set load.torque = 0"
+    pmsg = config.generator.enabled and config.generator.kind == "pmsg"
+    own = drivetrain is not None and drivetrain.generator_inertia == 0.0
+    if drivetrain is not None and drivetrain.hss_stiffness is not None and own and not (
+        pmsg and config.generator.inertia > 0
+    ):
+        return (
+            "drivetrain.hss_stiffness makes the generator its own degree of freedom: it needs an "
+            "inertia (drivetrain.generator_inertia > 0, or unset for the deck's GenIner)"
+        )
+    if drivetrain is not None and drivetrain.hss_damping > 0 and drivetrain.hss_stiffness is None:
+        return (
+            "drivetrain.hss_damping needs drivetrain.hss_stiffness (a rigid high-speed shaft has no damper)"
+        )
     return None

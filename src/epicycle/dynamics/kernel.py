@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import carray, cfunc, njit, types
 
-from epicycle.dynamics.drivetrain import drivetrain_rates
+from epicycle.dynamics.drivetrain import drivetrain_rates, hss_rates
 from epicycle.dynamics.layout import (
     I_THC,
     I_VS,
@@ -50,6 +50,7 @@ from epicycle.dynamics.layout import (
     P_GEN_DEMAND,
     P_GEN_KIND,
     P_GEN_RATIO,
+    P_HSS_ON,
     P_LA,
     P_LD,
     P_LG,
@@ -72,6 +73,7 @@ from epicycle.dynamics.layout import (
     P_TURBINE_ON,
     P_ZR,
     P_ZS,
+    hss_index,
     ledger_index,
     machines_index,
     pmsg_index,
@@ -91,7 +93,8 @@ from epicycle.gears.stiffness import TWO_PI
 #: 4: the permanent-magnet synchronous generator (pmsg.pmsg_rates) and its ledger terms.
 #: 5: the wind turbine's rotor, low-speed shaft and ideal generator (drivetrain.drivetrain_rates).
 #: 6: the evenly spaced time table's cell by one guess (defects.time_table); no 3P term when a = 0.
-PARTS_REVISION = 6
+#: 7: the optional compliant high-speed shaft (drivetrain.hss_rates; pmsg_rates at a given speed).
+PARTS_REVISION = 7
 
 
 @njit(cache=True)
@@ -146,18 +149,30 @@ def evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nda
     ip = pmsg_index(n)
     i_d, i_q = y[ip], y[ip + 1]
     v_d = v_q = pw_cu = pw_conv = 0.0
+    hss = p[P_HSS_ON] > 0.5  # a compliant high-speed shaft: the generator has its own speed
+    ih = hss_index(n)
     if p[P_GEN_KIND] > 0.5:
+        w_m, ratio = (y[ih + 1], 1.0) if hss else (w_out, p[P_GEN_RATIO])
         d_id, d_iq, d_zd, d_zq, t_gen, v_d, v_q, pw_cu, pw_conv = pmsg_rates(
-            p, w_out, i_d, i_q, y[ip + 2], y[ip + 3]
+            p, w_m, ratio, i_d, i_q, y[ip + 2], y[ip + 3]
         )
         dy[ip], dy[ip + 1], dy[ip + 2], dy[ip + 3] = d_id, d_iq, d_zd, d_zq
-        t_out -= p[P_GEN_RATIO] * t_gen
+        if not hss:
+            t_out -= p[P_GEN_RATIO] * t_gen
         emf = math.sqrt(v_d * v_d + v_q * v_q)
     else:
         dy[ip] = dy[ip + 1] = dy[ip + 2] = dy[ip + 3] = 0.0
     t_lss, t_gen_out, pw_aero, pw_shaft, pw_gen, q_aero, wind, e_rotor = drivetrain_rates(
         p, t, y, dy, rotor_index(n), th_c, w_c, w_out
     )
+    t_hss = 0.0
+    if hss:
+        brake = t_gen if p[P_GEN_KIND] > 0.5 else p[P_GEN_DEMAND]
+        t_on_out, t_hss, e_hss = hss_rates(p, y, dy, ih, w_out, brake)
+        t_gen_out += t_on_out
+        e_rotor += e_hss
+        if p[P_GEN_KIND] < 0.5:  # the ideal generator's shaft power, at its own speed
+            pw_gen = brake * y[ih + 1]
     t_in += t_lss
     t_out += t_gen_out
     pw_in += pw_aero
@@ -213,6 +228,7 @@ def evaluate(t: float, y: np.ndarray, p: np.ndarray, dy: np.ndarray, out: np.nda
         out[o + 10] = p[P_GEN_DEMAND]
         out[o + 11] = v_d
         out[o + 12] = v_q
+        out[o + 13] = t_hss
 
 
 _SIG = types.void(

@@ -4,9 +4,8 @@ The kernel (:mod:`epicycle.dynamics.kernel`) reads one flat ``float64`` paramete
 state vector ``y``. Their layouts are defined here once, by name, and used by the kernel, the model
 assembly, the simulation, the modal analysis and the tests; nothing else indexes them by number.
 
-The planar model (:mod:`epicycle.dynamics.planar`) has its own layouts at the end:
-:class:`PlanarLayout` (its named coordinates) and :class:`ResponseLayout` (the state and parameter
-vector of its response kernel, :mod:`epicycle.dynamics.planar_response`).
+The planar model (:mod:`epicycle.dynamics.planar`) has its own layouts,
+:mod:`epicycle.dynamics.planar_layout` (re-exported here).
 
 State vector (N planets; physics-notes §2, relative coordinates)::
 
@@ -18,6 +17,8 @@ State vector (N planets; physics-notes §2, relative coordinates)::
     i_d, i_q, z_d, z_q            PMSG stator currents (rotor frame) and current-PI integrators
     energy ledger                 ``LEDGER`` integrals, J
     φ, ω_R                        a turbine's shaft twist θ_R − θ_c and rotor speed (else zero)
+    φ_h, ω_g, E_h                 with a compliant high-speed shaft only (``hss_on``): its twist
+                                  G·θ_out − θ_g, the generator speed and its damping loss (J)
 
 Parameter vector: the scalars named in ``PARAMETERS`` (header), then per-planet tables (sun and
 ring mesh phases, planet positions), the defect table, tabulated profiles and the input series
@@ -39,6 +40,27 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from numba import njit
+
+# the planar model's layouts, importable from here as before
+from epicycle.dynamics.planar_layout import CENTRAL as CENTRAL
+from epicycle.dynamics.planar_layout import CENTRAL_DOF as CENTRAL_DOF
+from epicycle.dynamics.planar_layout import DEFECT_WIDTH as DEFECT_WIDTH
+from epicycle.dynamics.planar_layout import MESH_WIDTH as MESH_WIDTH
+from epicycle.dynamics.planar_layout import PLANET_DOF as PLANET_DOF
+from epicycle.dynamics.planar_layout import R_KMODEL as R_KMODEL
+from epicycle.dynamics.planar_layout import R_KPHASE as R_KPHASE
+from epicycle.dynamics.planar_layout import R_KVAR as R_KVAR
+from epicycle.dynamics.planar_layout import R_NDEFECT as R_NDEFECT
+from epicycle.dynamics.planar_layout import R_NMESH as R_NMESH
+from epicycle.dynamics.planar_layout import R_NPAR as R_NPAR
+from epicycle.dynamics.planar_layout import R_NQ as R_NQ
+from epicycle.dynamics.planar_layout import R_NSTATE as R_NSTATE
+from epicycle.dynamics.planar_layout import R_RATE as R_RATE
+from epicycle.dynamics.planar_layout import R_WIDTH as R_WIDTH
+from epicycle.dynamics.planar_layout import RESPONSE_HEADER as RESPONSE_HEADER
+from epicycle.dynamics.planar_layout import RESPONSE_LEDGER as RESPONSE_LEDGER
+from epicycle.dynamics.planar_layout import PlanarLayout as PlanarLayout
+from epicycle.dynamics.planar_layout import ResponseLayout as ResponseLayout
 
 #: Names of the header entries of the parameter vector, in order (``P_<NAME>`` is each index).
 PARAMETERS = (
@@ -134,6 +156,11 @@ PARAMETERS = (
     "offset_cq",
     "offset_wind",
     "n_wind",
+    # a compliant high-speed shaft between the stage's output member and the generator (drivetrain.py)
+    "hss_on",
+    "hss_stiffness",
+    "hss_damping",
+    "generator_shaft_inertia",
 )
 
 # numba reads module-level integers as compile-time constants: one per header entry
@@ -146,7 +173,7 @@ PARAMETERS = (
     P_RING_K, P_RING_C, P_NDEF, P_OFF_GS, P_OFF_GR, P_OFF_DEF, P_OFF_SERIES, P_NSERIES, P_ZP, P_OFF_PSI,
     P_GEN_KIND, P_POLES, P_RS, P_LD, P_LQ, P_PSI_M, P_KP_D, P_KP_Q, P_KI_D, P_KI_Q, P_ID_MTPA,
     P_TURBINE_ON, P_JR, P_K_LSS, P_C_LSS, P_ROTOR_R, P_RHO, P_MOD_3P, P_PITCH, P_GEN_DEMAND,
-    P_GEN_RATIO, P_OFF_CQ, P_OFF_WIND, P_NWIND,
+    P_GEN_RATIO, P_OFF_CQ, P_OFF_WIND, P_NWIND, P_HSS_ON, P_K_HSS, P_C_HSS, P_JG,
 ) = range(len(PARAMETERS))
 P_HEADER = len(PARAMETERS)
 
@@ -197,6 +224,7 @@ KERNEL_SCALARS = (
     "generator_torque_demand",
     "stator_voltage_d",
     "stator_voltage_q",
+    "hss_torque",
 )
 N_PER_PLANET = len(PER_PLANET)
 N_SCALARS = len(KERNEL_SCALARS)
@@ -236,18 +264,30 @@ def rotor_index(n: int) -> int:
     return I_XP + 2 * n + 9 + N_LEDGER
 
 
-def state_size(n: int) -> int:
-    """Length of the state vector for ``n`` planets."""
-    return rotor_index.py_func(n) + 2
+@njit(cache=True, inline="always")
+def hss_index(n: int) -> int:
+    """Index of a compliant high-speed shaft's twist φ_h = G·θ_out − θ_g (the generator speed ω_g
+    and the shaft's damping loss follow; present only with ``hss_on``)."""
+    return I_XP + 2 * n + 11 + N_LEDGER
+
+
+#: States a compliant high-speed shaft adds: its twist, the generator speed, its damping loss.
+N_HSS = 3
+
+
+def state_size(n: int, hss: bool = False) -> int:
+    """Length of the state vector for ``n`` planets (``hss``: with a compliant high-speed shaft)."""
+    return rotor_index.py_func(n) + 2 + (N_HSS if hss else 0)
 
 
 @dataclass(frozen=True)
 class StateLayout:
     """Where each quantity sits in the state vector of a set of ``n_planets`` planets (the
     offsets of :func:`ring_index`, :func:`machines_index` and :func:`ledger_index`, which the
-    kernel uses)."""
+    kernel uses); ``hss``: with a compliant high-speed shaft's states at the end."""
 
     n_planets: int
+    hss: bool = False
 
     carrier_angle = I_THC
     carrier_speed = I_WC
@@ -312,8 +352,23 @@ class StateLayout:
         return self.shaft_twist + 1
 
     @property
+    def hss_twist(self) -> int | None:
+        """A compliant high-speed shaft's twist φ_h = G·θ_out − θ_g (None when it is rigid)."""
+        return hss_index.py_func(self.n_planets) if self.hss else None
+
+    @property
+    def generator_speed(self) -> int | None:
+        """The generator's own speed ω_g with a compliant high-speed shaft (None when it is rigid)."""
+        return hss_index.py_func(self.n_planets) + 1 if self.hss else None
+
+    @property
+    def hss_damping_energy(self) -> int | None:
+        """The high-speed shaft's damping loss, J (None when it is rigid)."""
+        return hss_index.py_func(self.n_planets) + 2 if self.hss else None
+
+    @property
     def size(self) -> int:
-        return state_size(self.n_planets)
+        return state_size(self.n_planets, self.hss)
 
 
 @dataclass(frozen=True)
@@ -329,6 +384,7 @@ class LinearLayout:
     n_planets: int
     ring_free: bool = False
     rotor_on: bool = False
+    hss_on: bool = False
 
     carrier = 0
     sun = 1
@@ -352,14 +408,21 @@ class LinearLayout:
         return 2 + self.n_planets + int(self.ring_free) if self.rotor_on else None
 
     @property
+    def generator(self) -> int | None:
+        """Position of the generator behind a compliant high-speed shaft, ``u_g = r_out·θ_g/G``
+        (its angle cast to the stage's output member of radius ``r_out``; None without one)."""
+        return 2 + self.n_planets + int(self.ring_free) + int(self.rotor_on) if self.hss_on else None
+
+    @property
     def size(self) -> int:
-        return 2 + self.n_planets + int(self.ring_free) + int(self.rotor_on)
+        return 2 + self.n_planets + int(self.ring_free) + int(self.rotor_on) + int(self.hss_on)
 
     @property
     def names(self) -> tuple[str, ...]:
         ring = ("ring",) if self.ring_free else ()
         rotor = ("rotor",) if self.rotor_on else ()
-        return ("carrier", "sun", *(f"planet_{j + 1}" for j in range(self.n_planets)), *ring, *rotor)
+        gen = ("generator",) if self.hss_on else ()
+        return ("carrier", "sun", *(f"planet_{j + 1}" for j in range(self.n_planets)), *ring, *rotor, *gen)
 
 
 def output_index(name: str, n: int, planet: int | None = None) -> int:
@@ -374,125 +437,3 @@ def output_index(name: str, n: int, planet: int | None = None) -> int:
     if planet is not None:
         return PER_PLANET.index(name) * n + planet
     return N_PER_PLANET * n + KERNEL_SCALARS.index(name)
-
-
-# ---------------------------------------------------------------------------- the planar model
-#: The central members of the planar model, in coordinate order, and each body's coordinates.
-CENTRAL = ("carrier", "ring", "sun")
-PLANET_DOF = ("radial", "tangential", "u")
-CENTRAL_DOF = ("x", "y", "u")
-
-
-@dataclass(frozen=True)
-class PlanarLayout:
-    """Positions of the named coordinates of the planar model: carrier, ring, sun, then planets.
-
-    ``ring_free``: the ring has its rotation ``u_r`` (torsional support); otherwise only ``x_r, y_r``.
-    """
-
-    n_planets: int
-    ring_free: bool = True
-
-    def _start(self, member: str) -> int:
-        ring = 3 if self.ring_free else 2
-        if member == "carrier":
-            return 0
-        if member == "ring":
-            return 3
-        if member == "sun":
-            return 3 + ring
-        j = int(member.removeprefix("planet_")) - 1
-        if not (member.startswith("planet_") and 0 <= j < self.n_planets):
-            raise KeyError(f"no member {member!r} in a planar model of {self.n_planets} planets")
-        return 6 + ring + 3 * j
-
-    def index(self, member: str, dof: str) -> int:
-        """Position of ``dof`` ("x", "y", "u"; planets: "radial", "tangential", "u") of ``member``
-        ("carrier", "ring", "sun", "planet_1" …)."""
-        dofs = CENTRAL_DOF if member in CENTRAL else PLANET_DOF
-        if dof not in dofs or (member == "ring" and dof == "u" and not self.ring_free):
-            raise KeyError(f"{member} has no coordinate {dof!r}")
-        return self._start(member) + dofs.index(dof)
-
-    def member(self, name: str) -> list[int]:
-        """The positions of every coordinate of ``name``."""
-        dofs = CENTRAL_DOF if name in CENTRAL else PLANET_DOF
-        if name == "ring" and not self.ring_free:
-            dofs = dofs[:2]
-        return [self.index(name, d) for d in dofs]
-
-    @property
-    def planets(self) -> list[str]:
-        return [f"planet_{j + 1}" for j in range(self.n_planets)]
-
-    @property
-    def size(self) -> int:
-        return 3 * (3 + self.n_planets) - (0 if self.ring_free else 1)
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        out = []
-        for m in (*CENTRAL, *self.planets):
-            dofs = CENTRAL_DOF if m in CENTRAL else PLANET_DOF
-            out += [f"{m}_{d}" for d in dofs if not (m == "ring" and d == "u" and not self.ring_free)]
-        return tuple(out)
-
-
-#: Header of the planar response kernel's parameter vector, in order (``R_<NAME>`` is each index).
-RESPONSE_HEADER = (
-    "n_state",
-    "n_par",
-    "n_q",
-    "n_meshes",
-    "mesh_rate",
-    "stiffness_model",
-    "stiffness_variation",
-    "stiffness_phase",
-    "transition_width",
-    "n_bearing_defects",
-)
-R_NSTATE, R_NPAR, R_NQ, R_NMESH, R_RATE, R_KMODEL, R_KVAR, R_KPHASE, R_WIDTH, R_NDEFECT = range(10)
-#: The ledger's integrals, in state order.
-RESPONSE_LEDGER = ("external_work", "damping_loss", "stiffness_variation_work", "transmission_error_work",
-                   "bearing_defect_work")  # the last: ∂ΔV/∂t of dynamics/bearing_defects.py
-#: per mesh: k_mean, cycle offset, duty, transmission error (amplitude m, order, phase rad); then
-#: its row b (n_q numbers)
-MESH_WIDTH = 6
-DEFECT_WIDTH = 10  #: per bearing defect, then its two rows: dynamics/bearing_defects.py
-
-
-@dataclass(frozen=True)
-class ResponseLayout:
-    """Positions in the response state ``[q, q̇, ledger]`` for ``n_q`` coordinates, and the parameter
-    vector's blocks: header, masses, forces, ``K_c``, ``C``, ``Ω·G`` (dense, row-major), meshes."""
-
-    n_q: int
-
-    @property
-    def displacements(self) -> slice:
-        return slice(0, self.n_q)
-
-    @property
-    def velocities(self) -> slice:
-        return slice(self.n_q, 2 * self.n_q)
-
-    @property
-    def ledger(self) -> slice:
-        return slice(2 * self.n_q, 2 * self.n_q + len(RESPONSE_LEDGER))
-
-    @property
-    def size(self) -> int:
-        return 2 * self.n_q + len(RESPONSE_LEDGER)
-
-    def blocks(self, n_meshes: int, n_defects: int = 0) -> dict[str, int]:
-        """Offsets of the parameter blocks (the bearing defects' after the meshes'; each
-        ``DEFECT_WIDTH + 2·n_q`` numbers, :mod:`epicycle.dynamics.bearing_defects`)."""
-        n = self.n_q
-        mass = len(RESPONSE_HEADER)
-        out = {"mass": mass, "force": mass + n, "stiffness": mass + 2 * n}
-        out["damping"] = out["stiffness"] + n * n
-        out["gyroscopic"] = out["damping"] + n * n
-        out["meshes"] = out["gyroscopic"] + n * n
-        out["bearing_defects"] = out["meshes"] + n_meshes * (MESH_WIDTH + n)
-        out["end"] = out["bearing_defects"] + n_defects * (DEFECT_WIDTH + 2 * n)
-        return out

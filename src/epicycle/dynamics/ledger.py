@@ -1,7 +1,8 @@
 """The energy ledger: the time integrals of every power flow, integrated with the state.
 
 The kernel integrates, beside the state, the work of the input, the losses (armature and generator
-resistances, the load, friction, mesh and ring-support damping, a PMSG's stator copper loss), the
+resistances, the load, friction, mesh and ring-support damping, a PMSG's stator copper loss, a
+compliant high-speed shaft's damping, integrated with the shaft's states), the
 useful outputs (the load resistor, a PMSG converter's output into its DC link) and the work of excitations
 prescribed in time (:data:`epicycle.dynamics.layout.LEDGER`). :class:`EnergyLedger` closes the
 balance over a run: a consistent model stores exactly what flows in, to the integrator's tolerance.
@@ -72,10 +73,14 @@ class EnergyLedger:
     generator_output: float = 0.0
     stator_copper_loss: float = 0.0
     converter_output: float = 0.0
+    # a compliant high-speed shaft's damping (its spring's and the generator's energy are stored)
+    hss_damping_loss: float = 0.0
 
     @classmethod
     def from_channels(cls, ch: dict[str, np.ndarray]) -> EnergyLedger:
         values = {name: float(ch[f"energy_{name}"][-1]) for name in LEDGER}
+        if "energy_hss_damping_loss" in ch:
+            values["hss_damping_loss"] = float(ch["energy_hss_damping_loss"][-1])
         return cls(**values, stored_energy_change=float(ch["energy_stored"][-1]))
 
     @property
@@ -94,6 +99,7 @@ class EnergyLedger:
             - self.generator_output
             - self.stator_copper_loss
             - self.converter_output
+            - self.hss_damping_loss
             + self.transmission_error_work
             + self.stiffness_variation_work
         )

@@ -1,10 +1,11 @@
 """Modal analysis of the torsional planetary model: modes, classification, sensitivities, resonances.
 
 The matrices are those of the time-domain model (:func:`epicycle.dynamics.model.linear_matrices`): same
-coordinates ``q = [u_c, u_s, u_1 … u_N (, u_r)]``, same parameters, mean mesh stiffness (the model
-linearised about its operating point: in contact, no separation). Undamped modes solve
-``K·φ = ω²·M·φ`` (mass-normalised φ); damped modes are the eigenvalues of the first-order system
-with the mesh damping model C.
+coordinates ``q = [u_c, u_s, u_1 … u_N (, u_r)]`` (a turbine's rotor ``u_R`` and, behind a compliant
+high-speed shaft, its generator ``u_g`` after them: :mod:`epicycle.dynamics.shafts`), same
+parameters, mean mesh stiffness (the model linearised about its operating point: in contact, no
+separation). Undamped modes solve ``K·φ = ω²·M·φ`` (mass-normalised φ); damped modes are the
+eigenvalues of the first-order system with the mesh damping model C.
 
 Mode types (Lin & Parker 1999, torsional reduction; physics-notes §4): *rigid body* (ω = 0, sun and
 carrier free, ring fixed: the kinematic ratio), *rotational* (all planets move alike; three with a
@@ -28,76 +29,15 @@ import numpy as np
 import scipy.linalg
 
 from epicycle.config import Config, validate_config
-from epicycle.config.limits import MAX_HARMONICS
 from epicycle.dynamics.layout import LinearLayout
+from epicycle.dynamics.mode import CampbellResult, Mode, check_campbell
 from epicycle.dynamics.model import build_model, linear_inputs, linear_matrices, mesh_rows, without_excitation
-from epicycle.errors import ConfigError, ResourceError
+from epicycle.dynamics.shafts import shaft_energies
 from epicycle.plotting import new_figure
-from epicycle.results import ReadOnly, Result, to_float
+from epicycle.results import Result
 
 _RIGID_TOL = 1e-9  # λ/λ_max below which a mode is a rigid-body mode
 _DEGENERATE_TOL = 1e-7  # relative spacing of eigenvalues treated as repeated
-
-
-def check_campbell(speed_range_rpm: tuple[float, float], harmonics: int) -> tuple[float, float]:
-    """Check a resonance map's input speed range (rpm, ``0 ≤ A < B``) and its number of mesh
-    harmonics (1 … :data:`~epicycle.config.limits.MAX_HARMONICS`, else a ResourceError);
-    returns the range. Raises ConfigError naming ``speed_range`` or ``harmonics``."""
-    lo, hi = speed_range_rpm
-    if not (0 <= lo < hi) or not math.isfinite(hi):
-        raise ConfigError(f"speed range must satisfy 0 ≤ A < B (got {lo}:{hi})", parameter="speed_range")
-    if isinstance(harmonics, bool) or not isinstance(harmonics, int | np.integer) or harmonics < 1:
-        raise ConfigError(f"harmonics must be a whole number ≥ 1 (got {harmonics!r})", parameter="harmonics")
-    if harmonics > MAX_HARMONICS:
-        raise ResourceError(
-            f"{harmonics} mesh harmonics: a resonance map lists at most {MAX_HARMONICS} "
-            "(epicycle.config.limits; each adds a line per mode to the table and the figure)",
-            parameter="harmonics",
-        )
-    return float(lo), float(hi)
-
-
-@dataclass(frozen=True)
-class Mode(ReadOnly):
-    """One mode. ``shape`` is mass-normalised in translational coordinates (m·√kg⁻¹ units)."""
-
-    index: int
-    frequency_hz: float
-    type: str
-    multiplicity: int
-    group: int
-    shape: np.ndarray
-    strain_energy: dict[str, float]
-    damped_frequency_hz: float
-    damping_ratio: float
-
-
-    def as_dict(self) -> dict:
-        return {
-            "frequency_hz": self.frequency_hz,
-            "type": self.type,
-            "multiplicity": self.multiplicity,
-            "strain_energy": self.strain_energy,
-            "damped_frequency_hz": self.damped_frequency_hz,
-            "damping_ratio": self.damping_ratio,
-            "shape": self.shape.tolist(),
-            "index": self.index,
-            "group": self.group,
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict) -> Mode:
-        return cls(
-            index=int(d["index"]),
-            frequency_hz=float(d["frequency_hz"]),
-            type=str(d["type"]),
-            multiplicity=int(d["multiplicity"]),
-            group=int(d["group"]),
-            shape=np.asarray(d["shape"], dtype=float),
-            strain_energy={k: float(v) for k, v in d["strain_energy"].items()},
-            damped_frequency_hz=to_float(d["damped_frequency_hz"]),
-            damping_ratio=to_float(d["damping_ratio"]),
-        )
 
 
 @dataclass(frozen=True)
@@ -183,7 +123,10 @@ class ModalResult(Result):
             a[idx, idx] = 1.0 / r**2
             return a
 
-        q = LinearLayout(n, self.config.gear_set.ring_support == "torsional", self.config.rotor is not None)
+        dt = self.config.drivetrain
+        hss = dt is not None and dt.hss_stiffness is not None
+        ring_free = self.config.gear_set.ring_support == "torsional"
+        q = LinearLayout(n, ring_free, self.config.rotor is not None, hss)
         values["sun_inertia"], dm["sun_inertia"] = gs.sun_inertia, unit([q.sun], radii["sun"])
         values["carrier_inertia"] = gs.carrier_inertia
         dm["carrier_inertia"] = unit([q.carrier], radii["carrier"])
@@ -307,100 +250,6 @@ class ModalResult(Result):
         return fig
 
 
-@dataclass(frozen=True, eq=False)
-class CampbellResult(Result):
-    """Resonance map: mesh-harmonic lines ``h·f_m(speed)`` and where they cross natural frequencies.
-
-    ``excited`` marks crossings the phasing rule lets through: a harmonic h drives rotational modes
-    when ``h·Z_s ≡ 0 (mod N)`` and planet modes otherwise (Parker 2000; all harmonics drive
-    rotational modes when the meshes are in phase).
-    """
-
-    kind = "campbell"
-
-    speeds_rpm: np.ndarray
-    mesh_hz_per_rpm: float
-    harmonics: int
-    rotational_harmonics: list[int]
-    modes: list[Mode]
-    crossings: list[dict]
-    name: str
-
-    def as_dict(self) -> dict:
-        return {
-            "speed_range_rpm": [float(self.speeds_rpm[0]), float(self.speeds_rpm[-1])],
-            "mesh_hz_per_rpm": self.mesh_hz_per_rpm,
-            "harmonics": self.harmonics,
-            "rotational_harmonics": self.rotational_harmonics,
-            "crossings": self.crossings,
-            "points": int(self.speeds_rpm.size),
-            "modes": [m.as_dict() for m in self.modes],
-            "name": self.name,
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict) -> CampbellResult:
-        lo, hi = data["speed_range_rpm"]
-        return cls(
-            np.linspace(lo, hi, int(data["points"])),
-            float(data["mesh_hz_per_rpm"]),
-            int(data["harmonics"]),
-            list(data["rotational_harmonics"]),
-            [Mode.from_dict(m) for m in data["modes"]],
-            list(data["crossings"]),
-            str(data["name"]),
-        )
-
-    def plot(self):
-        """Campbell diagram as a :class:`matplotlib.figure.Figure` (save it with
-        :func:`epicycle.plotting.save_figure`)."""
-        fig = new_figure(9, 6)
-        ax = fig.subplots()
-        s = self.speeds_rpm
-        top = 0.0
-        for h in range(1, self.harmonics + 1):
-            f = h * self.mesh_hz_per_rpm * s
-            rot = h in self.rotational_harmonics
-            ax.plot(s, f, color="C0" if rot else "C1", lw=1.2 if rot else 0.8, ls="-" if rot else "--")
-            ax.annotate(f"{h}×", (s[-1], f[-1]), fontsize=7, xytext=(2, 0), textcoords="offset points")
-            top = max(top, f[-1])
-        last = -math.inf
-        for m in self.modes:
-            if m.type == "rigid body":
-                continue
-            crowded = m.frequency_hz - last < 0.03 * max(m.frequency_hz, 1e-9)
-            last = m.frequency_hz
-            style = {"rotational": ("k", "-"), "planet": ("C3", ":")}.get(m.type, ("0.5", "-."))
-            ax.axhline(m.frequency_hz, color=style[0], ls=style[1], lw=0.8)
-            ax.annotate(
-                f"{m.type} {m.frequency_hz:.4g} Hz" + (f" (×{m.multiplicity})" if m.multiplicity > 1 else ""),
-                (s[0], m.frequency_hz),
-                fontsize=7,
-                xytext=(2 + (140 if crowded else 0), 2),
-                textcoords="offset points",
-            )
-        for c in self.crossings:
-            ax.plot(
-                c["speed_rpm"],
-                c["frequency_hz"],
-                "o",
-                ms=7 if c["excited"] else 4,
-                mfc="C3" if c["excited"] else "none",
-                mec="C3",
-            )
-        ax.set_xlabel("input speed (rpm)")
-        ax.set_ylabel("frequency (Hz)")
-        ax.set_ylim(0, max(top, max((m.frequency_hz for m in self.modes), default=1.0)) * 1.05)
-        ax.set_title(
-            f"{self.name}: mesh harmonics (solid: reach the rotational modes, dashed: the other "
-            "modes); filled: excited crossings",
-            fontsize=9,
-        )
-        ax.grid(True, alpha=0.3)
-        fig.tight_layout()
-        return fig
-
-
 def _classify(phi: np.ndarray, q: LinearLayout, lam: float, lam_max: float) -> str:
     if lam < _RIGID_TOL * lam_max:
         return "rigid body"
@@ -430,10 +279,11 @@ def modes(config: Config) -> ModalResult:
     model = build_model(without_excitation(config), inputs)
     n = model.n_planets
     rotor = model.turbine is not None
-    q = LinearLayout(n, model.ring_free, rotor)
+    q = LinearLayout(n, model.ring_free, rotor, model.hss_on)
     geo = model.geometry
     M, K, C = linear_matrices(config, inputs)
-    b_s, b_r = mesh_rows(n, math.cos(geo.alpha_sun), math.cos(geo.alpha_ring), model.ring_free, rotor)
+    cos_s, cos_r = math.cos(geo.alpha_sun), math.cos(geo.alpha_ring)
+    b_s, b_r = mesh_rows(n, cos_s, cos_r, model.ring_free, rotor, model.hss_on)
     (k_s, k_r), (k_support, _) = model.mesh_stiffness, model.ring_support
     lam, phi = scipy.linalg.eigh(K, M)
     lam_max = max(abs(lam).max(), 1e-300)
@@ -468,10 +318,9 @@ def modes(config: Config) -> ModalResult:
                 energies["ring_support"] = energies.get("ring_support", 0.0) + (
                     e_ring / total if total > 0 else 0.0
                 )
-            if rotor:  # the low-speed shaft's share
-                twist = (phi[q.rotor, i] - phi[q.carrier, i]) / geo.r_c
-                e_shaft = model.turbine.shaft_stiffness * twist**2 / total if total > 0 else 0.0
-                energies["low_speed_shaft"] = energies.get("low_speed_shaft", 0.0) + e_shaft
+            if rotor:  # the shafts' shares (dynamics/shafts.py)
+                for name, e_shaft in shaft_energies(model, q, phi[:, i], total).items():
+                    energies[name] = energies.get(name, 0.0) + e_shaft
         energies = {k: float(v / idx.size) for k, v in energies.items()}  # basis-independent for repeats
         for i in idx:
             w = 2 * math.pi * freqs[i]
@@ -496,4 +345,6 @@ def modes(config: Config) -> ModalResult:
             )
     radii = {"carrier": geo.r_c, "sun": geo.r_bs, "planet": geo.r_bp, "ring": geo.r_br}
     radii |= {"rotor": geo.r_c} if rotor else {}
+    if model.hss_on:  # u_g = r_out·θ_g/G: the generator's radius in these coordinates
+        radii["generator"] = (geo.r_bs if model.drive_carrier else geo.r_c) / model.turbine.gear_ratio
     return ModalResult(tuple(out), q.names, M, K, C, config, b_s, b_r, geo.ratio, radii)

@@ -26,6 +26,7 @@ from epicycle.dynamics.layout import (
     state_size,
 )
 from epicycle.dynamics.pmsg import pmsg_header
+from epicycle.dynamics.shafts import add_shaft_terms, turbine_parameters
 from epicycle.dynamics.turbine import TurbineValues, turbine_values
 from epicycle.gears.defects import (
     ALL_PLANETS,
@@ -47,7 +48,6 @@ from epicycle.gears.defects import (
 from epicycle.gears.geometry import Geometry, contact_ratios, derive_geometry, mesh_phases
 from epicycle.gears.stiffness import STIFFNESS_MODELS
 from epicycle.io import ModelInputs
-from epicycle.rotor.aero import pack_table
 
 _MESHES = {"sun": MESH_SUN, "ring": MESH_RING, "both": MESH_BOTH}
 
@@ -100,13 +100,18 @@ class Model:
     wind_series: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
+    def hss_on(self) -> bool:
+        """A turbine with a compliant high-speed shaft (the generator its own degree of freedom)."""
+        return self.turbine is not None and self.turbine.hss_stiffness is not None
+
+    @property
     def n_state(self) -> int:
-        return state_size(self.n_planets)
+        return state_size(self.n_planets, self.hss_on)
 
     @property
     def state(self) -> StateLayout:
         """Where each quantity sits in the state vector."""
-        return StateLayout(self.n_planets)
+        return StateLayout(self.n_planets, self.hss_on)
 
     def parameter(self, name: str) -> float:
         """A header entry of the parameter vector by name (:data:`~epicycle.dynamics.layout.PARAMETERS`).
@@ -168,14 +173,17 @@ def pack_defects(config: Config, inputs: ModelInputs, tables_offset: int) -> tup
 
 def _masses(config: Config, g: Geometry, turbine=None) -> tuple[float, float, float, float]:
     """Translational masses m_c, m_s, m_p, m_r (kg) with the machines' inertias on their shafts
-    (a turbine's generator cast through ``generator.gear_ratio``) and the planets' mass on the
+    (a turbine's generator cast through ``generator.gear_ratio``, unless a compliant high-speed
+    shaft makes it its own degree of freedom) and the planets' mass on the
     carrier (m_r = 1 for a fixed ring, never used)."""
     gs, motor, gen = config.gear_set, config.motor, config.generator
     i_in, i_out = motor.inertia, gen.inertia if gen.enabled else 0.0
     if gen.kind == "pmsg":  # the rotor's inertia about its own shaft, seen through the ratio
         i_out *= gen.gear_ratio**2
-    if turbine is not None:
+    if turbine is not None and turbine.hss_stiffness is None:
         i_out += turbine.generator_inertia * turbine.gear_ratio**2
+    elif turbine is not None:  # behind a compliant high-speed shaft: its own (shafts.generator_shaft_inertia)
+        i_out = 0.0
     i_c = gs.carrier_inertia + gs.n_planets * gs.planet_mass * g.r_c**2
     i_s = gs.sun_inertia
     if config.model.drive == "carrier":
@@ -319,7 +327,7 @@ def build_model(config: Config, inputs: ModelInputs | None = None) -> Model:
     rotor_part, rotor_header = turbine_parameters(config, inputs, turbine, off_series + 2 * series_t.size)
     header = _header(config, g, masses, damping, f_mesh, kind) | rotor_header
     header.update(
-        n_state=state_size(n),
+        n_state=state_size(n, turbine is not None and turbine.hss_stiffness is not None),
         n_par=off_series + 2 * series_t.size + rotor_part.size,
         offset_sun_phase=off_gs,
         offset_ring_phase=off_gs + n,
@@ -348,33 +356,6 @@ def build_model(config: Config, inputs: ModelInputs | None = None) -> Model:
     )
 
 
-def turbine_parameters(config: Config, inputs: ModelInputs, turbine, offset: int) -> tuple[np.ndarray, dict]:
-    """The tables (Cq, then the wind series) and header entries of a turbine placed at
-    ``offset``; none (and ``turbine_on = 0``) without a ``[rotor]``."""
-    names = ("rotor_inertia", "shaft_stiffness", "shaft_damping", "air_density", "modulation_3p")
-    if turbine is None:  # generator_gear_ratio and the torque demand are the generator's (pmsg_header)
-        header = dict.fromkeys(names, 0.0) | {"rotor_radius": 0.0}
-        zeros = ("turbine_on", "pitch_angle", "offset_cq", "offset_wind", "n_wind")
-        return np.empty(0), header | dict.fromkeys(zeros, 0.0)
-    data = inputs.turbine
-    wind = inputs.wind_series
-    if wind is None:  # steady wind at the mean speed (a generated or given series replaces it)
-        wind = (np.array([0.0, 1.0]), np.full(2, float(config.wind.mean_speed or 1.0)))
-    cq = pack_table(data.tsr, data.pitch, data.cq)
-    header = {name: getattr(turbine, name) for name in names}
-    header |= {
-        "turbine_on": 1.0,
-        "rotor_radius": turbine.radius,
-        "generator_gear_ratio": turbine.gear_ratio,
-        "pitch_angle": 0.0,
-        "generator_torque_demand": 0.0,
-        "offset_cq": offset,
-        "offset_wind": offset + cq.size,
-        "n_wind": wind[0].size,
-    }
-    return np.concatenate([cq, wind[0], wind[1]]), header
-
-
 def without_excitation(config: Config) -> Config:
     """The configuration without its defects and without a prescribed torque or set-point series:
     what the linear matrices depend on (no data file is needed to build it).
@@ -395,7 +376,7 @@ def without_excitation(config: Config) -> Config:
 
 
 def mesh_rows(
-    n: int, cs: float, cr: float, ring_free: bool, rotor_on: bool = False
+    n: int, cs: float, cr: float, ring_free: bool, rotor_on: bool = False, hss_on: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """Coefficient rows b of the mesh deflections, ``δ = b·q − e``, in ``q = [u_c, u_s, u_1 … u_N (, u_r)]``.
 
@@ -405,7 +386,7 @@ def mesh_rows(
     -------
     B_sun, B_ring : ndarray, shape (n, size)
     """
-    q = LinearLayout(n, ring_free, rotor_on)
+    q = LinearLayout(n, ring_free, rotor_on, hss_on)
     b_sun = np.zeros((n, q.size))
     b_ring = np.zeros((n, q.size))
     for j in range(n):
@@ -450,8 +431,9 @@ def linear_matrices(
     """Mass, mean-stiffness and damping matrices of the mechanical model in translational coordinates.
 
     Coordinates ``q = [u_c, u_s, u_1 … u_N]`` (plus ``u_r`` for a torsionally supported ring, and
-    ``u_R = r_c·θ_R`` for a turbine's rotor on its low-speed shaft), the same parameters as the
-    time-domain kernel (:func:`build_model`), mean mesh stiffness, no machines' electrical
+    ``u_R = r_c·θ_R`` for a turbine's rotor on its low-speed shaft, ``u_g = r_out·θ_g/G`` for a
+    generator behind a compliant high-speed shaft: :mod:`epicycle.dynamics.shafts`), the same
+    parameters as the time-domain kernel (:func:`build_model`), mean mesh stiffness, no machines' electrical
     dynamics (their inertias are included), no aerodynamic damping (``∂Q/∂ω`` is left out).
     ``inputs``: a turbine's data (default: read with :func:`linear_inputs`).
 
@@ -476,9 +458,9 @@ def linear_matrices(
     m = build_model(without_excitation(config), inputs or linear_inputs(config))
     g, n = m.geometry, m.n_planets
     rotor = m.turbine is not None
-    b_s, b_r = mesh_rows(n, math.cos(g.alpha_sun), math.cos(g.alpha_ring), m.ring_free, rotor)
+    b_s, b_r = mesh_rows(n, math.cos(g.alpha_sun), math.cos(g.alpha_ring), m.ring_free, rotor, m.hss_on)
     mc, ms, mp, mr = m.masses
-    q = LinearLayout(n, m.ring_free, rotor)
+    q = LinearLayout(n, m.ring_free, rotor, m.hss_on)
     mass = np.zeros(q.size)
     mass[q.carrier], mass[q.sun], mass[q.planets] = mc, ms, mp
     if m.ring_free:
@@ -490,10 +472,6 @@ def linear_matrices(
     if m.ring_free:
         K[q.ring, q.ring] += k_support / rbr2
         C[q.ring, q.ring] += c_support / rbr2
-    if rotor:  # the low-speed shaft between u_R and u_c, both r_c·θ
-        mass[q.rotor] = m.turbine.rotor_inertia / g.r_c**2
-        shaft = np.array([[1.0, -1.0], [-1.0, 1.0]]) / g.r_c**2
-        ends = np.ix_([q.carrier, q.rotor], [q.carrier, q.rotor])
-        K[ends] += m.turbine.shaft_stiffness * shaft
-        C[ends] += m.turbine.shaft_damping * shaft
+    if rotor:  # the shafts (dynamics/shafts.py)
+        add_shaft_terms(config, m, q, mass, K, C)
     return np.diag(mass), K, C

@@ -60,7 +60,6 @@ from epicycle.dynamics.layout import (
     GEN_DC,
     GEN_PMSG,
     P_GEN_DEMAND,
-    P_GEN_RATIO,
     P_HEADER,
     P_ID_MTPA,
     P_KI_D,
@@ -108,8 +107,10 @@ def current_references(p, t_demand: float):
 
 
 @njit(cache=True, inline="always")
-def pmsg_rates(p, w_out: float, i_d: float, i_q: float, z_d: float, z_q: float):
-    """The PMSG's and its current controller's equations at one instant.
+def pmsg_rates(p, w_out: float, ratio: float, i_d: float, i_q: float, z_d: float, z_q: float):
+    """The PMSG's and its current controller's equations at one instant, at the generator speed
+    ``ratio·w_out`` (``w_out`` the stage's output member and ``ratio`` G, or the generator's own
+    speed and 1 behind a compliant high-speed shaft).
 
     Returns
     -------
@@ -118,7 +119,7 @@ def pmsg_rates(p, w_out: float, i_d: float, i_q: float, z_d: float, z_q: float):
         generator shaft (N·m); ``v_d``, ``v_q`` (V); the copper loss and the converter output (W).
     """
     poles, r_s, l_d, l_q, psi = p[P_POLES], p[P_RS], p[P_LD], p[P_LQ], p[P_PSI_M]
-    w_e = poles * p[P_GEN_RATIO] * w_out
+    w_e = poles * ratio * w_out
     id_ref, iq_ref = current_references(p, p[P_GEN_DEMAND])
     e_d = id_ref - i_d
     e_q = iq_ref - i_q
@@ -233,16 +234,22 @@ def inverse_park(d: np.ndarray, q: np.ndarray, theta: np.ndarray) -> tuple[np.nd
 def pmsg_channels(model, coords: dict[str, np.ndarray], i_d, i_q, v_d, v_q, demand) -> dict[str, np.ndarray]:
     """The PMSG's output channels from the states and kernel outputs of a run: dq and phase
     currents and voltages, the electrical angle (unwrapped, rad), the generator's speed (rad/s)
-    and the torque demand (N·m)."""
+    and the torque demand (N·m). Behind a compliant high-speed shaft the generator's own angle
+    and speed (``coords["generator_angle"]``, ``coords["generator_speed"]``)."""
     out_member = "sun" if model.drive_carrier else "carrier"
     ratio = model.parameter("generator_gear_ratio")
     poles = model.parameter("pole_pairs")
-    theta = poles * ratio * coords[f"{out_member}_angle"]
+    if "generator_angle" in coords:  # a compliant high-speed shaft
+        theta = poles * coords["generator_angle"]
+        speed = coords["generator_speed"]
+    else:
+        theta = poles * ratio * coords[f"{out_member}_angle"]
+        speed = ratio * coords[f"{out_member}_speed"]
     ch = {"stator_current_d": i_d, "stator_current_q": i_q, "stator_voltage_d": v_d, "stator_voltage_q": v_q}
     for prefix, (d, q) in (("stator_current", (i_d, i_q)), ("stator_voltage", (v_d, v_q))):
         for phase, x in zip("abc", inverse_park(d, q, theta), strict=True):
             ch[f"{prefix}_{phase}"] = x
     ch["electrical_angle"] = theta
-    ch["generator_speed"] = ratio * coords[f"{out_member}_speed"]
+    ch["generator_speed"] = speed
     ch["generator_torque_demand"] = demand
     return ch

@@ -49,6 +49,9 @@ logger = logging.getLogger(__name__)
 #: Channels a PMSG adds besides the kernel outputs: phase currents and voltages, the electrical
 #: angle and the generator speed.
 PMSG_EXTRA_CHANNELS = 8
+#: Channels a compliant high-speed shaft adds besides its states: the generator's angle and the
+#: shaft's spring energy.
+HSS_EXTRA_CHANNELS = 2
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,7 @@ def memory_estimate(config: Config, n_samples: int, fs: float, output: str | Non
     (:data:`~epicycle.config.limits.STREAM_ROW_GROUP_BYTES`), whatever the duration.
     """
     n = config.gear_set.n_planets
-    n_state = state_size(n)
+    n_state = state_size(n, _hss(config))
     n_out = N_PER_PLANET * n + len(KERNEL_SCALARS)
     if output in TABLE_SUFFIXES:
         per_segment = max(1, round(config.solver.chunk * fs))
@@ -154,7 +157,13 @@ def memory_estimate(config: Config, n_samples: int, fs: float, output: str | Non
 def column_count(config: Config) -> int:
     """An upper bound on the columns of a saved run (``time`` and every channel)."""
     n = config.gear_set.n_planets
-    return 1 + state_size(n) + N_PER_PLANET * n + len(KERNEL_SCALARS) + 2 * n + PMSG_EXTRA_CHANNELS
+    hss = HSS_EXTRA_CHANNELS if _hss(config) else 0
+    return 1 + state_size(n) + N_PER_PLANET * n + len(KERNEL_SCALARS) + 2 * n + PMSG_EXTRA_CHANNELS + hss
+
+
+def _hss(config: Config) -> bool:
+    """A turbine with a compliant high-speed shaft (its states and channels added)."""
+    return config.drivetrain is not None and config.drivetrain.hss_stiffness is not None
 
 
 def check_run(config: Config, duration: float, fs: float, output: str | None = None) -> int:
@@ -284,6 +293,9 @@ def _prepare_turbine(config, model, inputs, fs, n_samples, initial_state, wall0,
             y[s.stator_current_d], y[s.stator_current_q] = ss.i_d, ss.i_q
             y[s.current_integral_d] = gen.stator_resistance * ss.i_d
             y[s.current_integral_q] = gen.stator_resistance * ss.i_q
+        if model.hss_on:  # the high-speed shaft carries the generator's torque, turning with it
+            y[s.hss_twist] = model.parameter("generator_torque_demand") / model.turbine.hss_stiffness
+            y[s.generator_speed] = model.turbine.gear_ratio * op.output_speed
     max_step = config.solver.max_step
     if max_step is None:
         f_mesh = model.mesh_frequency_nominal
@@ -293,6 +305,12 @@ def _prepare_turbine(config, model, inputs, fs, n_samples, initial_state, wall0,
     twist = abs(op.input_torque) / model.turbine.shaft_stiffness
     atols[s.shaft_twist] = config.solver.atol * max(twist, 1e-9)
     atols[s.rotor_speed] = config.solver.atol * max(abs(op.input_speed), 1e-3)
+    if model.hss_on:
+        twist_h = abs(model.parameter("generator_torque_demand")) / model.turbine.hss_stiffness
+        atols[s.hss_twist] = config.solver.atol * max(twist_h, 1e-9)
+        w_gen = abs(model.turbine.gear_ratio * op.output_speed)
+        atols[s.generator_speed] = config.solver.atol * max(w_gen, 1e-3)
+        atols[s.hss_damping_energy] = atols[s.ledger][0]
     return Run(config, model, y, atols, float(max_step), fs, n_samples, wall0, load_time, control)
 
 

@@ -89,6 +89,8 @@ class _Spill:
         self.ledger_last = np.zeros(len(LEDGER))
         self.stored_last = 0.0
         self.ledger = model.state.ledger
+        self.hss_energy = model.state.hss_damping_energy  # a compliant high-speed shaft's (else None)
+        self.hss_last = 0.0
 
     def buffers(self, i0: int, i1: int) -> tuple[np.ndarray, np.ndarray]:
         states, outputs = self._buffers[self._next]
@@ -103,6 +105,8 @@ class _Spill:
         if i0 == 0:
             self.stored0 = float(outputs[self.stored_row, 0])
         self.ledger_last = states[-2, self.ledger].copy()
+        if self.hss_energy is not None:
+            self.hss_last = float(states[-2, self.hss_energy])
         self.stored_last = float(outputs[self.stored_row, -1])
         np.ascontiguousarray(states[:-1]).tofile(self.file)
         np.ascontiguousarray(outputs).tofile(self.file)
@@ -111,6 +115,8 @@ class _Spill:
     def energy(self) -> EnergyLedger:
         """The ledger at the last sample (:meth:`EnergyLedger.from_channels` of the whole run)."""
         values = {name: float(v) for name, v in zip(LEDGER, self.ledger_last, strict=True)}
+        if self.hss_energy is not None:
+            values["hss_damping_loss"] = self.hss_last
         return EnergyLedger(**values, stored_energy_change=float(self.stored_last - self.stored0))
 
     def segments(self):

@@ -50,6 +50,8 @@ class TurbineValues:
     generator_inertia: float  # on the generator shaft
     gear_ratio: float  # generator / stage output member
     modulation_3p: float
+    hss_stiffness: float | None = None  # a compliant high-speed shaft, N·m/rad on the generator shaft
+    hss_damping: float = 0.0  # N·m·s/rad
 
 
 def turbine_values(config, data) -> TurbineValues:
@@ -71,6 +73,8 @@ def turbine_values(config, data) -> TurbineValues:
         generator_inertia=pick(dt, "generator_inertia", data.generator_inertia),
         gear_ratio=float(config.generator.gear_ratio),
         modulation_3p=float(rotor.modulation_3p),
+        hss_stiffness=None if dt is None or dt.hss_stiffness is None else float(dt.hss_stiffness),
+        hss_damping=0.0 if dt is None else float(dt.hss_damping),
     )
 
 
@@ -357,6 +361,7 @@ class DiscreteControl:
         s = model.state
         self._sun = (g.r_c * (math.cos(g.alpha_sun) + math.cos(g.alpha_ring)), g.r_bs)
         self._at = (s.sun_velocity, s.carrier_speed, s.rotor_speed)
+        self._generator = s.generator_speed  # behind a compliant high-speed shaft (else None)
         self._ratio = model.turbine.gear_ratio
         self._demand = PARAMETERS.index("generator_torque_demand")
         self._pitch = PARAMETERS.index("pitch_angle")
@@ -365,11 +370,12 @@ class DiscreteControl:
     def apply(self, t: float, y: np.ndarray, params: np.ndarray) -> None:
         sun, carrier, rotor = self._at
         w_sun = (float(y[sun]) + self._sun[0] * float(y[carrier])) / self._sun[1]
+        w_gen = self._ratio * w_sun if self._generator is None else float(y[self._generator])
         measured = {
             "wind": wind_at(self._wind, t),
             "pitch": float(params[self._pitch]),
             "torque": float(params[self._demand]),
-            "generator_speed": self._ratio * w_sun,
+            "generator_speed": w_gen,
             "rotor_speed": float(y[rotor]),
         }
         if self.controller is None:
@@ -466,7 +472,18 @@ def turbine_channels(model, y: np.ndarray, ch: dict, scal: dict) -> dict[str, np
     g = model.turbine.gear_ratio
     twist = y[:, s.shaft_twist]
     generator_speed = g * ch["sun_speed"]
-    return {
+    extra = {}
+    if s.hss_twist is not None:  # the generator's own angle and speed, the shaft's twist and torque
+        generator_speed = y[:, s.generator_speed]
+        hss_twist = y[:, s.hss_twist]
+        extra = {
+            "generator_angle": g * ch["sun_angle"] - hss_twist,
+            "hss_twist": hss_twist,
+            "hss_torque": scal["hss_torque"],
+            "energy_hss_damping_loss": y[:, s.hss_damping_energy],
+            "hss_spring_energy": 0.5 * model.turbine.hss_stiffness * hss_twist**2,
+        }
+    return extra | {
         "rotor_speed": y[:, s.rotor_speed],
         "rotor_angle": ch["carrier_angle"] + twist,
         "shaft_twist": twist,

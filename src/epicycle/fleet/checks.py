@@ -38,6 +38,7 @@ def simulated_channel(name: str) -> bool:
     fixed |= {"transmission_error", "vibration", "motor_current", "generator_current", "energy_stored"}
     fixed |= {k for k in KERNEL_SCALARS if k != "stored_energy"} | {f"energy_{k}" for k in LEDGER}
     fixed |= {"rotor_speed", "rotor_angle", "shaft_twist", "generator_speed", "generator_power"}  # a turbine
+    fixed |= {"generator_angle", "hss_twist", "hss_spring_energy", "energy_hss_damping_loss"}  # compliant HSS
     if name in fixed:
         return True
     stem, _, number = name.rpartition("_")
