@@ -14,6 +14,8 @@ power means against it; the energy ledger's residual over the aerodynamic input.
 
     python benchmarks/bench_turbine.py              # speed (3 repeats) and figures
     python benchmarks/bench_turbine.py --quick      # 5 s runs, one repeat
+    python benchmarks/bench_turbine.py --skip-figures --hss 1.25e7   # and with a compliant
+                                                    # high-speed shaft (N·m/rad), same run
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ def turbine_config(v: float):
     return load_preset("nrel-5mw-turbine", {"wind.mean_speed": v, "wind.turbulence_intensity": iec_b(v)})
 
 
-def speed(duration: float, repeats: int) -> None:
+def speed(duration: float, repeats: int, hss: float | None = None) -> None:
     cfg = turbine_config(8.0)
     t0 = time.perf_counter()
     inputs = with_wind(cfg, read_model_inputs(cfg), duration)
@@ -81,6 +83,24 @@ def speed(duration: float, repeats: int) -> None:
     )
     verdict = "met" if w <= 3.0 else "NOT met"
     print(f"  ratio turbine / plain: {w / p:.2f} (CPU {cw / cp:.2f}); target ≤ 3 s: {verdict}")
+    if hss is not None:
+        compliant(cfg, inputs, duration, repeats, hss, cw)
+
+
+def compliant(cfg, inputs, duration: float, repeats: int, hss: float, rigid_cpu: float) -> None:
+    """The same turbulent run with a compliant high-speed shaft (``drivetrain.hss_stiffness``)."""
+    cfg = cfg.with_overrides({"drivetrain.hss_stiffness": hss})
+    simulate(cfg, 1.0, 10_000.0, inputs=inputs)
+    cpus, steps = [], 0
+    for _ in range(repeats):
+        c0 = time.process_time()
+        steps = simulate(cfg, duration, 10_000.0, inputs=inputs).solver["steps"]
+        cpus.append(time.process_time() - c0)
+    c = statistics.median(cpus)
+    print(
+        f"  with hss_stiffness = {hss:g} N·m/rad: CPU {c:.2f} s, {steps} steps; "
+        f"CPU / rigid turbine {c / rigid_cpu:.2f}"
+    )
 
 
 def figures(duration: float) -> None:
@@ -120,9 +140,10 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip-figures", action="store_true")
+    ap.add_argument("--hss", type=float, default=None, help="also time a compliant high-speed shaft, N·m/rad")
     a = ap.parse_args()
     duration = 5.0 if a.quick else 60.0
-    speed(duration, 1 if a.quick else a.repeats)
+    speed(duration, 1 if a.quick else a.repeats, a.hss)
     if not a.skip_figures:
         figures(duration)
 
