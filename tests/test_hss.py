@@ -138,3 +138,22 @@ def test_pmsg_runs_at_the_generators_own_speed():
     # the generator's own speed differs from the stage's cast through the ratio by the shaft's slip
     slip = res.config.generator.gear_ratio * ch["sun_speed"] - ch["generator_speed"]
     assert np.max(np.abs(slip)) > 1e-6
+
+
+def test_a_streamed_run_with_the_shaft_is_the_run_in_memory(tmp_path):
+    """The shaft's states and its ledger term in the streamed path (its own energy bookkeeping)."""
+    import pandas as pd
+
+    from epicycle.dynamics.result import SimulationResult
+    from epicycle.dynamics.stream import simulate_to_file
+
+    cfg = load_preset("nrel-5mw-turbine", HSS | {"wind.mean_speed": 14.0})
+    res = simulate(cfg, 0.5, 200.0)
+    simulate_to_file(cfg, 0.5, 200.0, tmp_path / "run.parquet")
+    table = pd.read_parquet(tmp_path / "run.parquet")
+    names = ("hss_torque", "generator_speed", "generator_angle", "energy_hss_damping_loss", "rotor_speed")
+    for name in names:
+        np.testing.assert_array_equal(table[name].to_numpy(), res.channels[name])
+    saved = SimulationResult.load(tmp_path / "run.parquet").energy
+    assert saved.hss_damping_loss == res.energy.hss_damping_loss > 0
+    assert saved.residual == res.energy.residual

@@ -209,6 +209,7 @@ def _print_summary(cfg, res, summary, out_path) -> None:
         "transmission_error",
     ]
     turbine = ("wind_speed", "rotor_speed", "pitch_angle", "aero_torque", "lss_torque", "generator_power")
+    turbine += ("hss_torque",)  # with a compliant high-speed shaft
     keys += [k for k in turbine if k in summary["channels"]]  # a wind turbine's
     for k in keys:
         s = summary["channels"][k]
