@@ -108,6 +108,8 @@ def test_energy_ledger_closes_with_the_high_speed_shaft(turbulent):
     e, ch = res.energy, res.channels
     assert e.input_work > 0 and e.generator_output > 0 and e.hss_damping_loss > 0
     assert abs(e.residual) <= 1e-6 * e.input_work
+    spring = 0.5 * 1.25e7 * (ch["hss_twist"][-1] ** 2 - ch["hss_twist"][0] ** 2)
+    assert e.hss_spring_energy_change == pytest.approx(spring, rel=1e-12)
     # the damping loss is the integral of c_h·slip²; the shaft's torque is k_h·φ_h + c_h·slip
     assert np.all(np.diff(ch["energy_hss_damping_loss"]) >= 0)
     slip = 24.573333333333334 * ch["sun_speed"] - ch["generator_speed"]
@@ -157,3 +159,4 @@ def test_a_streamed_run_with_the_shaft_is_the_run_in_memory(tmp_path):
     saved = SimulationResult.load(tmp_path / "run.parquet").energy
     assert saved.hss_damping_loss == res.energy.hss_damping_loss > 0
     assert saved.residual == res.energy.residual
+    assert saved.hss_spring_energy_change == pytest.approx(res.energy.hss_spring_energy_change, rel=1e-12)

@@ -73,14 +73,18 @@ class EnergyLedger:
     generator_output: float = 0.0
     stator_copper_loss: float = 0.0
     converter_output: float = 0.0
-    # a compliant high-speed shaft's damping (its spring's and the generator's energy are stored)
+    # a compliant high-speed shaft's damping, and its spring's energy change: a part of
+    # stored_energy_change (with the generator's kinetic energy), shown apart, not added again
     hss_damping_loss: float = 0.0
+    hss_spring_energy_change: float = 0.0
 
     @classmethod
     def from_channels(cls, ch: dict[str, np.ndarray]) -> EnergyLedger:
         values = {name: float(ch[f"energy_{name}"][-1]) for name in LEDGER}
         if "energy_hss_damping_loss" in ch:
             values["hss_damping_loss"] = float(ch["energy_hss_damping_loss"][-1])
+            spring = ch["hss_spring_energy"]
+            values["hss_spring_energy_change"] = float(spring[-1] - spring[0])
         return cls(**values, stored_energy_change=float(ch["energy_stored"][-1]))
 
     @property

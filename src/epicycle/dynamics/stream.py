@@ -90,7 +90,9 @@ class _Spill:
         self.stored_last = 0.0
         self.ledger = model.state.ledger
         self.hss_energy = model.state.hss_damping_energy  # a compliant high-speed shaft's (else None)
-        self.hss_last = 0.0
+        self.hss_twist = model.state.hss_twist
+        self.hss_spring = 0.5 * model.turbine.hss_stiffness if model.hss_on else 0.0
+        self.hss_last, self.twist0, self.twist_last = 0.0, 0.0, 0.0
 
     def buffers(self, i0: int, i1: int) -> tuple[np.ndarray, np.ndarray]:
         states, outputs = self._buffers[self._next]
@@ -107,6 +109,9 @@ class _Spill:
         self.ledger_last = states[-2, self.ledger].copy()
         if self.hss_energy is not None:
             self.hss_last = float(states[-2, self.hss_energy])
+            self.twist_last = float(states[-2, self.hss_twist])
+            if i0 == 0:
+                self.twist0 = float(states[0, self.hss_twist])
         self.stored_last = float(outputs[self.stored_row, -1])
         np.ascontiguousarray(states[:-1]).tofile(self.file)
         np.ascontiguousarray(outputs).tofile(self.file)
@@ -117,6 +122,8 @@ class _Spill:
         values = {name: float(v) for name, v in zip(LEDGER, self.ledger_last, strict=True)}
         if self.hss_energy is not None:
             values["hss_damping_loss"] = self.hss_last
+            spring = self.hss_spring * self.twist_last**2 - self.hss_spring * self.twist0**2
+            values["hss_spring_energy_change"] = spring
         return EnergyLedger(**values, stored_energy_change=float(self.stored_last - self.stored0))
 
     def segments(self):
