@@ -122,9 +122,13 @@ def test_energy_ledger_closes_with_the_high_speed_shaft(turbulent):
 def test_a_stiff_high_speed_shaft_gives_the_rigid_model(turbulent):
     rigid, stiff = turbulent["rigid"].channels, turbulent["stiff"].channels
     assert "hss_torque" not in rigid and "generator_angle" not in rigid
-    for name in ("rotor_speed", "generator_speed", "generator_torque_demand", "lss_torque"):
+    # measured: 1.2e-7, 9.2e-7, 4.1e-7 and 4.9e-4 of each channel's peak (the low-speed shaft's
+    # torque carries the stage's mesh-frequency ripple, which the shaft's 218 Hz mode moves)
+    tolerances = {"rotor_speed": 1e-5, "generator_speed": 1e-5, "generator_torque_demand": 1e-5}
+    tolerances["lss_torque"] = 2e-3
+    for name, tol in tolerances.items():
         scale = np.max(np.abs(rigid[name]))
-        assert np.max(np.abs(stiff[name] - rigid[name])) <= 1e-3 * scale, name
+        assert np.max(np.abs(stiff[name] - rigid[name])) <= tol * scale, name
     assert np.ptp(rigid["rotor_speed"]) > 1e-3  # the wind moves the rotor
 
 
