@@ -26,8 +26,7 @@ from epicycle.io import read_turbine_files
 
 #: [assumption] docs/wind-turbine.md: a solid steel shaft, d = 0.2 m, L = 1 m: G·π·d⁴/(32·L)
 HSS = {"drivetrain.hss_stiffness": 1.25e7, "drivetrain.hss_damping": 1.6e3}
-#: the stage's meshes 1e13 N/m (the nrel-5mw preset's × ~10⁴; stiffer, the 2.2 Hz mode's eigenvalue falls
-#: under the modal analysis's rigid-body threshold, 1e-9 of the largest)
+#: the stage's meshes 1e13 N/m (the nrel-5mw preset's × ~10⁴)
 STIFF_STAGE = {"mesh.sun_stiffness": 1e13, "mesh.ring_stiffness": 1e13}
 
 
@@ -83,8 +82,11 @@ def test_first_two_drivetrain_modes_are_the_three_inertia_chain(data):
 
 
 def test_a_stiff_high_speed_shaft_gives_the_rigid_first_mode():
+    """Up to 1e12 N·m/rad (9.4e15 at the low-speed shaft): the 2.2 Hz mode's eigenvalue is then
+    1e-12 of the largest, and the modal analysis's rigid-body threshold had been 1e-9 of it (the
+    mode was reported as a second rigid-body mode from 1e11 on; numerical zeros are ~1e-16)."""
     rigid = next(m for m in modes(load_preset("nrel-5mw-turbine")).modes if m.frequency_hz > 0)
-    stiff = load_preset("nrel-5mw-turbine", {"drivetrain.hss_stiffness": 1e10})
+    stiff = load_preset("nrel-5mw-turbine", {"drivetrain.hss_stiffness": 1e12})
     first = next(m for m in modes(stiff).modes if m.frequency_hz > 0)
     assert rigid.frequency_hz == pytest.approx(2.2, abs=0.05)
     assert first.frequency_hz == pytest.approx(rigid.frequency_hz, rel=1e-4)

@@ -36,7 +36,7 @@ from epicycle.dynamics.shafts import shaft_energies
 from epicycle.plotting import new_figure
 from epicycle.results import Result
 
-_RIGID_TOL = 1e-9  # λ/λ_max below which a mode is a rigid-body mode
+_RIGID_TOL = 1e-12  # λ/λ_max below which a mode is a rigid-body mode (numerical zeros: ~1e-16)
 _DEGENERATE_TOL = 1e-7  # relative spacing of eigenvalues treated as repeated
 
 
