@@ -83,8 +83,9 @@ def test_first_two_drivetrain_modes_are_the_three_inertia_chain(data):
 
 def test_a_stiff_high_speed_shaft_gives_the_rigid_first_mode():
     """Up to 1e12 N·m/rad (9.4e15 at the low-speed shaft): the 2.2 Hz mode's eigenvalue is then
-    1e-12 of the largest, and the modal analysis's rigid-body threshold had been 1e-9 of it (the
-    mode was reported as a second rigid-body mode from 1e11 on; numerical zeros are ~1e-16)."""
+    7e-11 of the largest (7e-10 at 1e11), under the modal analysis's former rigid-body threshold,
+    1e-9 of it (the mode was reported as a second rigid-body mode; the rigid body's own
+    eigenvalue is 1e-16 of it: numerical zero)."""
     rigid = next(m for m in modes(load_preset("nrel-5mw-turbine")).modes if m.frequency_hz > 0)
     stiff = load_preset("nrel-5mw-turbine", {"drivetrain.hss_stiffness": 1e12})
     first = next(m for m in modes(stiff).modes if m.frequency_hz > 0)
