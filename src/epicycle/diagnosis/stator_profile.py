@@ -112,6 +112,21 @@ def speed_following_torque(
     return balance + inertia * np.gradient(speed, times)
 
 
+def _unstable_between(config, speed: np.ndarray) -> str:
+    """Why the model cannot follow ``speed`` (rad/s) when it crosses a parametric resonance of a
+    lightly damped mode (:func:`epicycle.dynamics.parametric.resonances_between`), or ''."""
+    from epicycle.dynamics.parametric import resonances_between
+
+    zones = resonances_between(config, float(np.min(speed)), float(np.max(speed)))
+    return "".join(
+        f": the record's speed ({np.min(speed):.3g}–{np.max(speed):.3g} rad/s) crosses {z.carrier_speed:.3g} "
+        f"rad/s, where the model's {z.frequency_hz:.4g} Hz {z.type} mode (ζ {z.damping_ratio:.2g}) is "
+        f"parametrically unstable (mesh-stiffness harmonic {z.harmonic} at twice its frequency): its "
+        "oscillation grows there, in the model, not necessarily in the machine"
+        for z in zones[:1]
+    )
+
+
 def stator_profile_recording(
     config, recording: Recording, angle: np.ndarray, tracking_hz: float, fs: float, channels
 ) -> tuple[Recording | None, str]:
@@ -120,8 +135,10 @@ def stator_profile_recording(
     ``tracking_hz``) over its whole length, sampled at ``fs`` (``channels`` through
     :func:`epicycle.diagnosis.stator.model_channels`, the model's carrier angle kept), and its
     description; (None, why) when the model does not follow that speed to ``PROFILE_TOLERANCE``
-    (the ``nrel-5mw-pmsg`` stage, the rotor rigid on its carrier, has a parametric resonance near a
-    carrier speed of 0.93 rad/s: balanced there, its speed swings by 2.5 % within 30 s)."""
+    and why, when the record crosses a parametric resonance of the model (the ``nrel-5mw-pmsg``
+    stage, the rotor rigid on its carrier, is unstable from about 0.905 to 0.945 rad/s: its 12.41 Hz
+    mode pumped by the 3rd mesh harmonic, docs/wind-turbine.md; a model driven through it carries
+    an oscillation the turbine does not have, so the profile is not used there)."""
     from epicycle.diagnosis.profile import set_point_series
     from epicycle.diagnosis.stator import model_channels
 
@@ -137,7 +154,7 @@ def stator_profile_recording(
     if not miss <= PROFILE_TOLERANCE:  # it did not follow (a parametric resonance the speed lingers in)
         return None, (
             f"the healthy model at the record's mean speed and load (driven along the record's speed "
-            f"profile it missed it by {100 * miss:.2g} % RMS)"
+            f"profile it missed it by {100 * miss:.2g} % RMS{_unstable_between(healthy, w)})"
         )
     run = Recording("model", res.fs, model_channels(res, channels), res["carrier_angle"])
     return run, (

@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ParametricResonance", "parametric_resonances"]
+__all__ = ["ParametricResonance", "parametric_resonances", "resonances_between"]
 
 
 @dataclass(frozen=True)
@@ -98,3 +98,15 @@ def parametric_resonances(modal, harmonics: int = 6, max_damping: float = 0.05) 
                 )
             )
     return sorted(out, key=lambda r: r.carrier_speed)
+
+
+def resonances_between(
+    config, low: float, high: float, max_damping: float = 0.01
+) -> list[ParametricResonance]:
+    """The principal parametric resonances of ``config``'s lightly damped modes (``ζ ≤
+    max_damping``: the ones a mesh stiffness varying by tens of per cent destabilises) whose
+    centre lies between the carrier speeds ``low`` and ``high`` (rad/s)."""
+    from epicycle.dynamics.modal import modes
+
+    zones = parametric_resonances(modes(config), max_damping=max_damping)
+    return [z for z in zones if low <= z.carrier_speed <= high]
