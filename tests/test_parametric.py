@@ -18,7 +18,7 @@ from scipy.signal import butter, sosfiltfilt
 from epicycle import load_preset, simulate
 from epicycle.diagnosis.applicability import speed_band
 from epicycle.dynamics.modal import modes
-from epicycle.dynamics.parametric import parametric_resonances
+from epicycle.dynamics.parametric import parametric_resonances, resonances_between
 
 DURATION, FS = 5.0, 500.0
 
@@ -97,3 +97,11 @@ def test_the_turbine_has_no_zone_between_its_controllers_speeds():
     lo, hi = (2 * math.pi * band.low_hz / 0.9, 2 * math.pi * band.high_hz / 1.1)
     zones = parametric_resonances(modes(turbine))
     assert zones and not [z for z in zones if lo <= z.carrier_speed <= hi]
+
+
+def test_the_zones_a_speed_range_crosses(pmsg):
+    """What the stator profile names when it cannot follow a record: the 8 m/s turbulent records'
+    0.86–1.04 rad/s cross the 12.41 Hz mode's zone; the 16 m/s ones' 1.2–1.32 rad/s cross none."""
+    (zone,) = resonances_between(pmsg, 0.86, 1.04)
+    assert zone.harmonic == 3 and zone.frequency_hz == pytest.approx(12.41, abs=0.01)
+    assert resonances_between(pmsg, 1.2, 1.32) == []
