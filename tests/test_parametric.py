@@ -9,6 +9,7 @@ compliant shaft) has no such zone between its controller's speeds."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -105,3 +106,15 @@ def test_the_zones_a_speed_range_crosses(pmsg):
     (zone,) = resonances_between(pmsg, 0.86, 1.04)
     assert zone.harmonic == 3 and zone.frequency_hz == pytest.approx(12.41, abs=0.01)
     assert resonances_between(pmsg, 1.2, 1.32) == []
+
+
+def test_modes_lists_them_in_the_resonance_map(capsys):
+    """``epicycle modes --campbell``: the zone at 8.87 rpm (0.9285 rad/s), harmonic 3 of the 12.41 Hz
+    mode; harmonic 6 at half that speed."""
+    from epicycle.cli.app import main
+
+    assert main(["modes", "--preset", "nrel-5mw-pmsg", "--campbell", "--speed-range", "3:13", "--json"]) == 0
+    zones = json.loads(capsys.readouterr().out)["campbell"]["parametric"]
+    assert [z["harmonic"] for z in zones] == [6, 3]
+    assert zones[1]["speed_rpm"] == pytest.approx(60 * zones[1]["carrier_speed"] / (2 * math.pi))
+    assert zones[1]["speed_rpm"] == pytest.approx(8.8665, abs=1e-3)

@@ -388,9 +388,12 @@ def modes_cmd(
         res = modes(cfg)
     data = res.as_dict()
     camp = None
+    zones = []
     if rpm is not None:
         camp = res.campbell(rpm, harmonics)
         data["campbell"] = camp.as_dict()
+        zones = _parametric(res, camp, rpm, harmonics) if cfg.model.dof == "torsional" else []
+        data["campbell"]["parametric"] = zones
     if out_path is not None:
         save_figure(camp.plot() if camp is not None else res.plot(), out_path)
     sens = res.sensitivity() if sensitivity else None
@@ -446,5 +449,34 @@ def modes_cmd(
                 "yes" if c["excited"] else "no (phasing)",
             )
         out.print(ct)
+        if zones:
+            pt = Table(title="parametric resonances (principal: harmonic l at twice the mode, l·f_m = 2·f_n)")
+            for col in ("speed (rpm)", "carrier (rad/s)", "harmonic", "mode f (Hz)", "type", "ζ"):
+                pt.add_column(col)
+            for z in zones:
+                pt.add_row(
+                    f"{z['speed_rpm']:.5g}",
+                    f"{z['carrier_speed']:.4g}",
+                    str(z["harmonic"]),
+                    fmt(z["frequency_hz"]),
+                    z["type"],
+                    fmt(z["damping_ratio"], 3),
+                )
+            out.print(pt)
         if out_path is not None:
             out.print(f"wrote {out_path}")
+
+
+def _parametric(res, camp, rpm: tuple[float, float], harmonics: int) -> list[dict]:
+    """The principal parametric resonances (:mod:`epicycle.dynamics.parametric`) within the
+    resonance map's input speeds, as rows."""
+    import dataclasses
+
+    from epicycle.dynamics.parametric import parametric_resonances
+
+    rows = []
+    for z in parametric_resonances(res, harmonics):
+        speed = z.mesh_hz / camp.mesh_hz_per_rpm
+        if rpm[0] <= speed <= rpm[1]:
+            rows.append(dataclasses.asdict(z) | {"speed_rpm": speed})
+    return rows
