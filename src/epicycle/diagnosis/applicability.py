@@ -17,11 +17,11 @@ The checks, each with its tolerance (module constants):
    mean carrier speeds are the controller's generator speeds from its minimum ``VS_MinOMSpd`` to
    its rated ``max(VS_RefSpd, PC_RefSpd)``, read with ROSCO's reader
    (:func:`epicycle.io.turbine.read_discon`) and cast to the carrier through the gear ratio,
-   widened by ±10 % (``TURBINE_MARGIN``: the mean speed of a record never leaves that range
-   in the controller's own simulation, 16 m/s turbulent records averaging within 0.06 % of
-   rated; the margin absorbs the speed estimate's and a retuned controller's spread, and it
-   stays far from half the minimum). Every other configuration (the DC rigs): within ±25 % of
-   its nominal speed, when it has one.
+   widened by ±10 % (``TURBINE_MARGIN``: the mean speeds of the records simulated with the
+   controller lie inside the range — 16 m/s turbulent within 0.06 % of rated, 6 m/s at 0.70
+   rad/s, twice the minimum — and the margin absorbs the speed estimate's and a retuned
+   controller's spread while staying far from half the minimum). Every other configuration
+   (the DC rigs): within ±25 % of its nominal speed, when it has one.
 3. **Mesh line.** The mesh harmonic ``l·f_m`` that reaches the shafts (``l·Z_s ≡ 0 mod N``) stands
    in some current's spectrum where the kinematics put it: a peak within ±1 % (at least ±3 bins)
    at least 15 dB over the median spectrum around it. A noise spectrum's largest bin among the
