@@ -10,10 +10,14 @@ The machine: the paper rig (20 s at 2 kHz, 20 dB white noise, or pink/red/band-l
 tone locked to the carrier at the sun's lower mesh sideband (order Z_r − N·Z_r/Z_s), amplitude
 ``--tone`` × the noise σ (±20 % and a random phase from record to record), as an independent
 generator would put it there. ``--baselines`` K healthy records of that machine (other noise and
-phases) set the baselines' null; the thresholds are computed once, on the first record, and
+phases) set the baselines' null; the first of them alone is also given as diagnose's ``baseline``
+(the lines one measured record carries leave the families: the "one baseline" null); the thresholds are computed once, on the first record, and
 applied to ``--healthy`` fresh healthy records and ``--spalls`` records with a sun spall of
 ``--spall-um`` µm. Designed false-alarm rate ``--far``. The records share one simulation (the same
-speed): the operating cells are not exercised here (tests/test_baselines.py does).
+speed): the operating cells are not exercised here (tests/test_baselines.py does). As
+:func:`epicycle.diagnosis.diagnose` does, the lines the noise-free healthy model carries leave the
+families. ``--noise resonance`` is white noise plus a 15 dB resonance 3 Hz wide at 0.95·f_mesh (as
+in bench_mismatch.py); ``band`` is band-limited to 0.5–1.6·f_mesh with a floor 30 dB down.
 """
 
 from __future__ import annotations
@@ -28,13 +32,14 @@ import numpy as np
 warnings.simplefilter("ignore")
 
 from scipy.signal import butter, sosfiltfilt  # noqa: E402
-from scipy.stats import binom  # noqa: E402
+from scipy.stats import binom, binomtest  # noqa: E402
 
 from epicycle import load_preset, simulate  # noqa: E402
 from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import DiagnosisSettings, analyse  # noqa: E402
 from epicycle.diagnosis.angle import angle_frame  # noqa: E402
 from epicycle.diagnosis.baselines import null_from_baselines  # noqa: E402
+from epicycle.diagnosis.lines import line_statistics  # noqa: E402
 from epicycle.io import Recording  # noqa: E402
 
 CHANNELS = ("motor_current", "generator_current")
@@ -49,7 +54,11 @@ def noise(rng, n: int, fs: float, kind: str, f_m: float) -> np.ndarray:
         x = x / np.std(x) + 0.03 * rng.normal(size=n)
     else:
         f = np.fft.rfftfreq(n, 1 / fs)
-        gain = 1 / np.sqrt(np.maximum(f, 0.1)) if kind == "pink" else 1 / np.maximum(f, 0.1)
+        gain = {
+            "pink": 1 / np.sqrt(np.maximum(f, 0.1)),
+            "red": 1 / np.maximum(f, 0.1),
+            "resonance": np.sqrt(1 + 10**1.5 / (1 + ((f - 0.95 * f_m) / 1.5) ** 2)),
+        }[kind]
         x = np.fft.irfft(np.fft.rfft(white) * gain, n)
     return x / np.std(x)
 
@@ -62,7 +71,7 @@ def main() -> None:
     ap.add_argument("--baselines", type=int, default=3)
     ap.add_argument("--tone", type=float, default=0.25, help="tone amplitude × the noise σ")
     ap.add_argument("--far", type=float, default=0.1)
-    ap.add_argument("--noise", choices=("white", "pink", "red", "band"), default="white")
+    ap.add_argument("--noise", choices=("white", "pink", "red", "band", "resonance"), default="white")
     ap.add_argument("--null-noise", choices=("white", "record"), default="white")
     args = ap.parse_args()
     paper = load_preset("paper", {"solver.initial_state": "operating_point"})
@@ -86,14 +95,27 @@ def main() -> None:
     first = record(healthy)
     frame = angle_frame(paper, settings, first.carrier_angle, first.fs)
     t0 = time.perf_counter()
-    model = analyse(frame.record(first), paper, settings, 1.0)
+    # the healthy model's own lines leave the families, as diagnose() does (without this, a planet
+    # line of the model at 6× its lobe noise sat in every record and decided the planet's count)
+    clean = Recording("model", healthy.fs, {k: healthy[k] for k in CHANNELS}, healthy["carrier_angle"])
+    model = analyse(frame.record(first), paper, settings, 1.0, frame.record(clean))
     baselines = [record(healthy, f"b{i}") for i in range(args.baselines)]
     tones, families, text = null_from_baselines(
         first, frame, paper, settings, model.families, CHANNELS, baselines, 1
     )
     base = analyse(frame.record(first), paper, settings, 1.0, families=families, tones=tones)
     print(f"null from the baselines: {text} ({time.perf_counter() - t0:.1f} s for both nulls)")
+    guard = model.guard()
+    at_tone = [float(line_statistics(*model.spectra[k], np.array([order]), guard)[0]) for k in CHANNELS]
+    print(
+        "the first record's line statistic at the tone's order, per channel: "
+        + ", ".join(f"{x:.1f}" for x in at_tone)
+    )
     nulls = {"model": model, "baselines": base}
+    if (
+        baselines
+    ):  # diagnose(rec, config, baseline=b): the lines one measured record carries leave the families
+        nulls["one baseline"] = analyse(frame.record(first), paper, settings, 1.0, frame.record(baselines[0]))
     counts = {k: 0 for k in nulls}
     found = {k: 0 for k in nulls}
     for i in range(args.healthy + args.spalls):
@@ -115,8 +137,10 @@ def main() -> None:
     )
     for name in nulls:
         rate = 100 * counts[name] / max(args.healthy, 1)
+        lo, up = binomtest(counts[name], max(args.healthy, 1)).proportion_ci() if args.healthy else (0, 0)
         print(
-            f"{name:9s} null: false alarms {counts[name]}/{args.healthy} = {rate:.1f} %; "
+            f"{name:12s} null: false alarms {counts[name]}/{args.healthy} = {rate:.1f} % "
+            f"(95 % CI {100 * lo:.1f}–{100 * up:.1f} %); "
             f"{args.spall_um:g} µm sun spall detected {found[name]}/{args.spalls}"
         )
 

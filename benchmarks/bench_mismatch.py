@@ -260,6 +260,17 @@ def report_case(i, truth, res, tally, args, machine, rec, seconds, cpu) -> None:
     print(line + f"  ({seconds:.1f} s, CPU {cpu:.1f} s)", flush=True)
 
 
+def machine_text(machine, base) -> str:
+    """The drawn machine's mesh parameters against the config's (for a false alarm's report)."""
+    m, b = machine.mesh, base.mesh
+    return (
+        f"k_s ×{m.sun_stiffness / b.sun_stiffness:.2f}, k_r ×{m.ring_stiffness / b.ring_stiffness:.2f}, "
+        f"variation ×{m.stiffness_variation / b.stiffness_variation:.2f}, "
+        f"damping ×{m.damping_ratio / b.damping_ratio:.2f}, eps {m.sun_contact_ratio or 0:.2f}/"
+        f"{m.ring_contact_ratio or 0:.2f}, {m.stiffness_model}"
+    )
+
+
 def summary(args, tally, times, cpu, sims, n_healthy) -> None:
     n = args.cases
     print()
@@ -381,7 +392,9 @@ def main() -> None:
                 tally["alarms"] += res.detected
                 verdict = "ALARM " + res.location if res.detected else "ok"
                 took = f"({times[-1]:.1f} s, CPU {cpu[-1]:.1f} s)"
-                print(f"case {i:3d}: healthy -> {verdict}  {took}", flush=True)
+                ratios = " ".join(f"{k} {res.statistics[k] / res.thresholds[k]:.2f}" for k in LOCATIONS)
+                drawn = machine_text(machine, base)
+                print(f"case {i:3d}: healthy -> {verdict}  T/threshold {ratios}; {drawn}  {took}", flush=True)
     summary(args, tally, times, cpu, sims, n_healthy)
 
 

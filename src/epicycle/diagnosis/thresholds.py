@@ -9,12 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from epicycle.diagnosis.lines import LOCATIONS, guard_mask, line_statistics
+from epicycle.diagnosis.lines import FLOOR_BINS, LOCATIONS, guard_mask, line_statistics
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.signal import psd
 
 BATCH = 25  # noise records per batch (memory: BATCH × channels × samples floats)
-SHAPE_BINS = 15  # half-width of the running mean of the log PSD in :func:`residual_density`, bins
+SHAPE_BINS = 2 * FLOOR_BINS  # half-width of the running mean of the log PSD in
+# :func:`residual_density`, bins: twice the noise floor's (a line's statistic only sees the
+# spectrum's shape within its floor window; a shape smoothed over less scatters *within* that
+# window, ±26 % per line at 15 bins, and the threshold followed that scatter)
 
 
 def gamma_quantile(values: np.ndarray, q: float) -> float:
@@ -147,10 +150,15 @@ def residual_density(f: np.ndarray, p: np.ndarray, guard: np.ndarray) -> np.ndar
     harmonics, ``guard``) left out: at each bin the mean log PSD of the free bins within
     ±``SHAPE_BINS`` (a normalised convolution, scipy.ndimage; bridged by interpolation where
     fewer than a quarter are free), brought back to a mean power (a periodogram bin is
-    exponentially distributed: its log averages to log P − γ). It follows a slope, a resonance a
-    few hertz wide, the decimation filter's edge, not a line; every bin, a line's included, rests
-    on as many free bins (bridging a guarded stretch from its two end bins biased the lines'
-    noise up by the scatter of those bins).
+    exponentially distributed: its log averages to log P − γ). It follows a slope, the
+    decimation filter's edge, the spectrum's shape on scales of the noise floor's window and
+    wider, not a line; every bin, a line's included, rests on as many free bins (bridging a
+    guarded stretch from its two end bins biased the lines' noise up by the scatter of those
+    bins). ``SHAPE_BINS`` is twice the floor's half-width: the statistic of a line only sees the
+    shape within its floor window, and an estimate of that shape from one record scatters
+    (about 1.3/√bins in log per bin); smoothed over 15 bins the null's mean statistic of a line
+    scattered by ±26 % about the truth from record to record, which the threshold followed
+    (docs/diagnosis.md), over 80 bins by ±5 %.
 
     Examples
     --------
