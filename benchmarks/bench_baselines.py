@@ -10,11 +10,12 @@ The machine: the paper rig (20 s at 2 kHz, 20 dB white noise, or pink/red/band-l
 tone locked to the carrier at the sun's lower mesh sideband (order Z_r − N·Z_r/Z_s), amplitude
 ``--tone`` × the noise σ (±20 % and a random phase from record to record), as an independent
 generator would put it there. ``--baselines`` K healthy records of that machine (other noise and
-phases) set the baselines' null; the first of them alone is also given as diagnose's ``baseline``
-(the lines one measured record carries leave the families: the "one baseline" null); the thresholds are computed once, on the first record, and
-applied to ``--healthy`` fresh healthy records and ``--spalls`` records with a sun spall of
-``--spall-um`` µm. Designed false-alarm rate ``--far``. The records share one simulation (the same
-speed): the operating cells are not exercised here (tests/test_baselines.py does). As
+phases) set the baselines' null; the first of them alone is also given as diagnose's
+``baseline`` (the lines one measured record carries leave the families: the "one baseline"
+null). The thresholds are computed once, on the first record, and applied to ``--healthy``
+fresh healthy records and ``--spalls`` records with a sun spall of ``--spall-um`` µm. Designed
+false-alarm rate ``--far``. The records share one simulation (the same speed): the operating
+cells are not exercised here (tests/test_baselines.py does). As
 :func:`epicycle.diagnosis.diagnose` does, the lines the noise-free healthy model carries leave the
 families. ``--noise resonance`` is white noise plus a 15 dB resonance 3 Hz wide at 0.95·f_mesh (as
 in bench_mismatch.py); ``band`` is band-limited to 0.5–1.6·f_mesh with a floor 30 dB down.
