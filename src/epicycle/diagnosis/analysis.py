@@ -228,7 +228,8 @@ def analyse(
         Compute the classic indicators per channel (else ``indicators`` is empty).
     tones : (ndarray, ndarray), optional
         Lines a healthy machine carries, for the Monte Carlo null: frequencies and powers of shape
-        (draws, channels, lines) (:func:`epicycle.diagnosis.baselines.baseline_tones`).
+        (draws, channels, lines) in units of each line's lobe noise
+        (:func:`epicycle.diagnosis.baselines.baseline_tones`).
 
     Returns
     -------

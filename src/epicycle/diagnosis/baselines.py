@@ -115,9 +115,13 @@ def baseline_tones(
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """The carried lines of healthy baselines read at ``families`` (their
     :class:`~epicycle.diagnosis.analysis.LineAnalysis`, each in the record's frame): the lines
-    (orders), their excess powers of shape (baselines, channels, lines), zero where a line is not
+    (orders), their excess powers of shape (baselines, channels, lines) in units of each
+    baseline's lobe noise at the line (lobe power over lobe noise − 1), zero where a line is not
     carried, and which lines are carried strongly (mean statistic over ``STRONG_RATIO`` in some
-    channel: they leave the families)."""
+    channel: they leave the families). Relative to the noise: the null's Monte Carlo adds them
+    at that ratio to its own noise (:func:`epicycle.diagnosis.thresholds.tone_scale`); in units²
+    they were added to unit-variance white noise, where a line at 6× its lobe noise in A² was
+    lost, and the baselines' null alarmed on 107 of 150 healthy records at a designed 10 %."""
     lines = np.unique(np.concatenate([families[loc] for loc in LOCATIONS if families[loc].size] or [[]]))
     k = len(analyses)
     excess = np.zeros((k, len(channels), lines.size))
@@ -128,8 +132,8 @@ def baseline_tones(
             f, p = a.spectra[name]
             noise = lobe_noise(f, p, lines, guard)
             lobe = lobe_powers(f, p, lines)
-            excess[b, c] = np.clip(lobe - noise, 0, None)
             stats[b, c] = lobe / np.maximum(noise, 1e-300)
+            excess[b, c] = np.clip(stats[b, c] - 1, 0, None)
     mean = stats.mean(axis=0)
     carried = mean > 1 + CARRIED_SIGMAS * LINE_SD / math.sqrt(max(k, 1))
     strong = (mean > STRONG_RATIO).any(axis=0)

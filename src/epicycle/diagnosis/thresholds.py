@@ -91,9 +91,10 @@ def null_thresholds(
     The noise is white unless ``densities`` gives each channel's one-sided PSD on the
     ``rfftfreq(n_samples, 1/fs)`` bins (:func:`residual_density`: the record's own noise
     spectrum). ``tones`` = (frequencies, powers) adds the lines a healthy machine carries:
-    ``powers`` of shape (draws, channels, lines) in units² (a sinusoid of power P, random phase,
-    per line); each noise record takes one draw at random (a bootstrap over healthy baselines,
-    :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
+    ``powers`` of shape (draws, channels, lines) in units of each line's lobe noise (a sinusoid,
+    random phase, per line, of that power relative to the Monte Carlo noise:
+    :func:`tone_scale`); each noise record takes one draw at random (a bootstrap over healthy
+    baselines, :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
     floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py --noise``
     measures the false-alarm rate on pink, red and resonant noise).
     """
@@ -102,6 +103,8 @@ def null_thresholds(
     whole: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     own: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     t = np.arange(n_samples) / fs
+    if tones is not None and tones[0].size:  # to the Monte Carlo noise's units
+        tones = (tones[0], np.asarray(tones[1]) * tone_scale(tones[0], n_samples, fs, n_channels, densities))
     for start in range(0, settings.realizations, BATCH):
         count = min(BATCH, settings.realizations - start)
         if densities is None:
@@ -143,6 +146,29 @@ def tone_records(
         phase = rng.uniform(0, 2 * np.pi, keep.size)
         out[i] = amp @ np.cos(2 * np.pi * np.outer(freqs[keep], t) + phase[:, None])
     return out
+
+
+def tone_scale(
+    freqs: np.ndarray, n: int, fs: float, n_channels: int, densities: Sequence[np.ndarray] | None = None
+) -> np.ndarray:
+    """The noise power expected in the lobe of each line ``freqs`` (channels, lines) for the
+    Monte Carlo noise of :func:`null_thresholds`: ``LOBE_BINS × density × fs/n``, the density
+    ``densities[c]`` at the line's bin, or 2/fs (unit-variance white noise, one-sided). A tone
+    measured at k times its lobe noise in a baseline is added to the null's noise at k times this
+    (in the record's units it would be lost in unit-variance white noise).
+
+    Examples
+    --------
+    >>> tone_scale(np.array([10.0]), 1000, 100.0, 2).tolist()     # 5 bins × 2/fs × fs/n
+    [[0.01], [0.01]]
+    """
+    from epicycle.diagnosis.lines import LOBE_BINS, line_bins
+
+    f = np.fft.rfftfreq(n, 1 / fs)
+    if densities is None:
+        return np.full((n_channels, np.size(freqs)), LOBE_BINS * 2.0 / n)
+    idx = line_bins(f, np.asarray(freqs, dtype=float))
+    return np.stack([LOBE_BINS * np.asarray(d)[idx] * fs / n for d in densities])
 
 
 def residual_density(f: np.ndarray, p: np.ndarray, guard: np.ndarray) -> np.ndarray:
