@@ -87,3 +87,43 @@ def test_the_white_null_keeps_its_rate_on_red_noise():
     trials = FIRST * FRESH
     count = false_alarms("red", "white")
     assert 0.3 * FAR * trials <= count <= binom.ppf(0.999, trials, FAR), count
+
+
+def test_the_baselines_null_carries_a_weak_machine_tone():
+    """A tone the model lacks on a sun line, 5× its lobe noise (±20 % and a random phase from
+    record to record), in records of noise σ = 0.01: the null from 3 baselines adds it to the
+    white Monte Carlo noise at its measured ratio to the lobe noise and keeps α = 0.05 on 300
+    fresh records (binomial: ≤ 27 with probability 0.999). Added in units² to unit-variance
+    noise, as before, it was lost there and 173 of 300 records alarmed."""
+    from types import SimpleNamespace
+
+    from epicycle.diagnosis.baselines import baseline_tones
+
+    rng = np.random.default_rng(2)
+    f = np.fft.rfftfreq(N, 1 / FS)
+    resolution, ff, sigma = FS / N, {"mesh": MESH}, 0.01
+    guard = guard_mask(f, FAMILIES, ff, resolution)
+    masks = {loc: np.ones(v.size, dtype=bool) for loc, v in FAMILIES.items()}
+    line = FAMILIES["sun"][4]
+    power = 5 * 10 * sigma**2 / N  # 5 × the lobe noise of white noise of variance σ² (5 bins × 2σ²/n)
+    t = np.arange(N) / FS
+
+    def records(count):
+        amp = np.sqrt(2 * power) * rng.uniform(0.8, 1.2, (count, 1))
+        tone = amp * np.cos(2 * np.pi * line * t + rng.uniform(0, 2 * np.pi, (count, 1)))
+        return sigma * rng.normal(size=(count, N)) + tone
+
+    def framed(x):  # what baseline_tones reads of a baseline's analysis
+        return SimpleNamespace(spectra={"current": psd(x, FS)}, guard=lambda: guard)
+
+    lines, powers, strong = baseline_tones([framed(x) for x in records(3)], FAMILIES, ["current"])
+    assert not strong.any() and np.isclose(lines[powers.max(axis=(0, 1)) > 0], line).all()
+    settings = DiagnosisSettings(false_alarm_rate=FAR, realizations=300)
+    thresholds, _ = null_thresholds(
+        N, FS, FAMILIES, ff, resolution, 1, settings, masks, tones=(lines, powers)
+    )
+    _, p = psd(records(300), FS)
+    hit = np.zeros(300, dtype=bool)
+    for loc in LOCATIONS:
+        hit |= line_statistics(f, p, FAMILIES[loc], guard).sum(axis=-1) > thresholds[loc]
+    assert 3 <= hit.sum() <= binom.ppf(0.999, 300, FAR), hit.sum()
