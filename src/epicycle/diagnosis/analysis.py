@@ -27,6 +27,8 @@ from epicycle.errors import DataError
 from epicycle.results import ReadOnly, to_plain
 from epicycle.signal import psd
 
+CARRIED_RATIO = 4.0  # a line a measured healthy baseline carries: lobe power over its lobe noise
+
 
 @dataclass(frozen=True)
 class LineAnalysis(ReadOnly):
@@ -118,10 +120,13 @@ def drop_carried_lines(
 ) -> None:
     """Remove from ``families`` (in place) the lines a healthy ``baseline`` record carries.
 
-    A line is carried when, in some current channel, its lobe power in the baseline exceeds 10×
-    the baseline's lobe noise and the excess over that noise exceeds half the record's lobe noise
-    (the record's spectra ``spectra``, with ``guard``): significant in the baseline and not small
-    against the record's noise. The baseline is band-limited as the record (``f_max``).
+    A line is carried when, in some current channel, its lobe power in the baseline exceeds
+    ``CARRIED_RATIO`` (4) × the baseline's lobe noise and the excess over that noise exceeds half
+    the record's lobe noise (the record's spectra ``spectra``, with ``guard``): significant in the
+    baseline and not small against the record's noise. The baseline is band-limited as the record
+    (``f_max``). A noise line exceeds 4× its lobe noise once in about 560 (the statistic's gamma
+    law, standard deviation 0.66); at 10×, as before, a machine tone at 6.5× its lobe noise stayed
+    in the families of a record with one measured baseline and 70 % of healthy records alarmed.
     """
     for k, xb in baseline.channels.items():
         if k not in spectra:
@@ -134,7 +139,7 @@ def drop_carried_lines(
                 noise = lobe_noise(f, p, lines, guard)
                 noise_b = lobe_noise(fb, pb, lines, guard_mask(fb, families, ff, resolution))
                 lobe_b = lobe_powers(fb, pb, lines)
-                carried = (lobe_b > 10 * noise_b) & (lobe_b - noise_b > 0.5 * noise)
+                carried = (lobe_b > CARRIED_RATIO * noise_b) & (lobe_b - noise_b > 0.5 * noise)
                 families[loc] = lines[~carried]
 
 
