@@ -140,9 +140,7 @@ def test_the_null_keeps_its_rate_on_coloured_noise(paper, runs, kind):
     default null (white noise; each line's statistic divided by its local floor) keeps the
     designed rate α = 0.2 on 60 records (binomial(60, 0.2): 99.9 % of outcomes ≤ 23) and is not
     uselessly conservative (≥ 2: P(X ≤ 1) < 10⁻⁴). (The null shaped like the record's residual
-    spectrum, ``null_noise = "record"``, is not checked here: its threshold follows the scatter
-    of the one record's spectrum it is built from, and on band-limited noise one such threshold
-    alarmed on 62 of 150 records at a designed 10 %: docs/diagnosis.md.)"""
+    spectrum, ``null_noise = "record"``, is checked in tests/test_colour_null.py.)"""
     from scipy.signal import butter, sosfiltfilt
 
     healthy, _ = runs

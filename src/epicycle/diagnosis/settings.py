@@ -36,10 +36,10 @@ class DiagnosisSettings:
     null_noise : str
         The noise of the Monte Carlo null (:func:`epicycle.diagnosis.thresholds.null_thresholds`):
         ``"record"``, Gaussian noise shaped like the record's own residual spectrum (each
-        channel's PSD with its lines bridged, smoothed: :func:`~epicycle.diagnosis.thresholds.
-        residual_density`), or ``"white"`` (the default: the record's own spectrum made the
-        threshold follow that spectrum's scatter, and over-alarmed on band-limited noise,
-        docs/diagnosis.md).
+        channel's PSD with its lines left out, smoothed over twice the noise floor's window:
+        :func:`~epicycle.diagnosis.thresholds.residual_density`), or ``"white"`` (the default:
+        both hold on pink, red, band-limited and resonant noise, and the record's adds nothing
+        measurable for more CPU, docs/diagnosis.md).
     planet1_angle_deg : float or None
         The recorded carrier angle (deg) at which planet 1 stands at the reference (ψ = 0) from
         which the planet positions and the transducer are measured: the tacho's zero offset.
