@@ -33,7 +33,9 @@ the noise σ); --noise-draws K analyses K noise draws of each healthy simulation
 on many records for the price of few simulations). --baselines K gives each diagnosis K healthy
 baselines of its machine (other noise draws of the same run: the same speed, so one operating
 cell; a defect record's baselines carry its defect, so use it with --cases 0) and the null from
-them (diagnosis/baselines.py); the cases stay those drawn without it.
+them (diagnosis/baselines.py); the cases stay those drawn without it. Each healthy record's line
+gives its statistics over their thresholds per location and the drawn machine's mesh parameters
+against the config's (which gear alarms, at which ratio, on which machine).
 """
 
 from __future__ import annotations
