@@ -9,12 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from epicycle.diagnosis.lines import LOCATIONS, guard_mask, line_statistics
+from epicycle.diagnosis.lines import FLOOR_BINS, LOCATIONS, guard_mask, line_statistics
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.signal import psd
 
 BATCH = 25  # noise records per batch (memory: BATCH × channels × samples floats)
-SHAPE_BINS = 15  # half-width of the running mean of the log PSD in :func:`residual_density`, bins
+SHAPE_BINS = 2 * FLOOR_BINS  # half-width of the running mean of the log PSD in
+# :func:`residual_density`, bins: twice the noise floor's (a line's statistic only sees the
+# spectrum's shape within its floor window; a shape smoothed over less scatters *within* that
+# window, ±26 % per line at 15 bins, and the threshold followed that scatter)
 
 
 def gamma_quantile(values: np.ndarray, q: float) -> float:
@@ -88,9 +91,10 @@ def null_thresholds(
     The noise is white unless ``densities`` gives each channel's one-sided PSD on the
     ``rfftfreq(n_samples, 1/fs)`` bins (:func:`residual_density`: the record's own noise
     spectrum). ``tones`` = (frequencies, powers) adds the lines a healthy machine carries:
-    ``powers`` of shape (draws, channels, lines) in units² (a sinusoid of power P, random phase,
-    per line); each noise record takes one draw at random (a bootstrap over healthy baselines,
-    :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
+    ``powers`` of shape (draws, channels, lines) in units of each line's lobe noise (a sinusoid,
+    random phase, per line, of that power relative to the Monte Carlo noise:
+    :func:`tone_scale`); each noise record takes one draw at random (a bootstrap over healthy
+    baselines, :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
     floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py --noise``
     measures the false-alarm rate on pink, red and resonant noise).
     """
@@ -99,6 +103,8 @@ def null_thresholds(
     whole: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     own: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     t = np.arange(n_samples) / fs
+    if tones is not None and tones[0].size:  # to the Monte Carlo noise's units
+        tones = (tones[0], np.asarray(tones[1]) * tone_scale(tones[0], n_samples, fs, n_channels, densities))
     for start in range(0, settings.realizations, BATCH):
         count = min(BATCH, settings.realizations - start)
         if densities is None:
@@ -142,15 +148,43 @@ def tone_records(
     return out
 
 
+def tone_scale(
+    freqs: np.ndarray, n: int, fs: float, n_channels: int, densities: Sequence[np.ndarray] | None = None
+) -> np.ndarray:
+    """The noise power expected in the lobe of each line ``freqs`` (channels, lines) for the
+    Monte Carlo noise of :func:`null_thresholds`: ``LOBE_BINS × density × fs/n``, the density
+    ``densities[c]`` at the line's bin, or 2/fs (unit-variance white noise, one-sided). A tone
+    measured at k times its lobe noise in a baseline is added to the null's noise at k times this
+    (in the record's units it would be lost in unit-variance white noise).
+
+    Examples
+    --------
+    >>> tone_scale(np.array([10.0]), 1000, 100.0, 2).tolist()     # 5 bins × 2/fs × fs/n
+    [[0.01], [0.01]]
+    """
+    from epicycle.diagnosis.lines import LOBE_BINS, line_bins
+
+    f = np.fft.rfftfreq(n, 1 / fs)
+    if densities is None:
+        return np.full((n_channels, np.size(freqs)), LOBE_BINS * 2.0 / n)
+    idx = line_bins(f, np.asarray(freqs, dtype=float))
+    return np.stack([LOBE_BINS * np.asarray(d)[idx] * fs / n for d in densities])
+
+
 def residual_density(f: np.ndarray, p: np.ndarray, guard: np.ndarray) -> np.ndarray:
     """A record's own noise spectrum: its PSD ``p`` with the guarded bins (lines and mesh
     harmonics, ``guard``) left out: at each bin the mean log PSD of the free bins within
     ±``SHAPE_BINS`` (a normalised convolution, scipy.ndimage; bridged by interpolation where
     fewer than a quarter are free), brought back to a mean power (a periodogram bin is
-    exponentially distributed: its log averages to log P − γ). It follows a slope, a resonance a
-    few hertz wide, the decimation filter's edge, not a line; every bin, a line's included, rests
-    on as many free bins (bridging a guarded stretch from its two end bins biased the lines'
-    noise up by the scatter of those bins).
+    exponentially distributed: its log averages to log P − γ). It follows a slope, the
+    decimation filter's edge, the spectrum's shape on scales of the noise floor's window and
+    wider, not a line; every bin, a line's included, rests on as many free bins (bridging a
+    guarded stretch from its two end bins biased the lines' noise up by the scatter of those
+    bins). ``SHAPE_BINS`` is twice the floor's half-width: the statistic of a line only sees the
+    shape within its floor window, and an estimate of that shape from one record scatters
+    (about 1.3/√bins in log per bin); smoothed over 15 bins the null's mean statistic of a line
+    scattered by ±26 % about the truth from record to record, which the threshold followed
+    (docs/diagnosis.md), over 80 bins by ±5 %.
 
     Examples
     --------
