@@ -154,13 +154,14 @@ class ProfileDrive:
 
     def run(self, config) -> Recording:
         """``config`` (its defects kept: the healthy model or an equivalent defect) run along the
-        profile, the lead-in cut off: a noise-free record with the model's carrier angle."""
+        profile as the diagnosis runs its model (:func:`epicycle.diagnosis.severity.model_config`),
+        the lead-in cut off: a noise-free record with the model's carrier angle."""
+        from epicycle.diagnosis.severity import model_config
         from epicycle.diagnosis.stator import model_channels
         from epicycle.dynamics.simulation import simulate
 
-        res = simulate(
-            config.with_overrides(self.overrides), self.lead_s + self.duration, self.fs, inputs=self.inputs
-        )
+        run = model_config(config.with_overrides(self.overrides))
+        res = simulate(run, self.lead_s + self.duration, self.fs, inputs=self.inputs)
         start = round(self.lead_s * res.fs)
         n = min(res["carrier_angle"].size - start, round(self.duration * res.fs) + 1)
         cut = slice(start, start + n)

@@ -32,6 +32,11 @@ CRACK_ITERATIONS = 2  # the secant step from two runs
 SENSITIVITY_PERIODS = 16
 SETTLING_PERIODS = 4
 MAX_CRACK_LOSS = 0.95  # an equivalent crack past this loses the tooth: reported as "≥"
+# the absolute tolerance the diagnosis's model runs integrate with, at least (× each state's scale,
+# dynamics.simulation.absolute_tolerances; the presets' 1e-8 is the record's): on nrel-5mw half the
+# solver steps (the rectangular wave's tooth-pair changes set them), and the same diagnoses to four
+# digits (statistics, depth, intervals, crack; paper rig: its interval ends move by 0.2 %)
+MODEL_ATOL = 1e-6
 
 
 def config_at_speed(config, carrier_hz: float):
@@ -80,13 +85,21 @@ def equivalent_spall(config, location: str, depth: float, planet: int = 1):
     return config.with_defects(equivalent_defect(location, "spall", depth, planet))
 
 
+def model_config(config):
+    """``config`` as the diagnosis runs its model: the solver's absolute tolerance raised to
+    :data:`MODEL_ATOL` (never lowered)."""
+    if config.solver.atol >= MODEL_ATOL:
+        return config
+    return config.with_overrides({"solver.atol": MODEL_ATOL})
+
+
 def simulated_recording(config, duration: float, fs: float, channels: Sequence[str], settle: float = 0.0):
-    """A noise-free record of ``channels`` (with the carrier angle) simulated from ``config``, the
-    first ``settle`` seconds of model time left out."""
+    """A noise-free record of ``channels`` (with the carrier angle) simulated from ``config``
+    (:func:`model_config`), the first ``settle`` seconds of model time left out."""
 
     from epicycle.diagnosis.stator import model_channels
 
-    res = simulate(config, duration + settle, fs)
+    res = simulate(model_config(config), duration + settle, fs)
     first = round(settle * res.fs)
     chans = {k: v[first:] for k, v in model_channels(res, channels).items()}
     return Recording("model", res.fs, chans, res["carrier_angle"][first:])
