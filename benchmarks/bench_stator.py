@@ -125,7 +125,7 @@ def main() -> None:
         choices=("rated", "wind"),
         default="rated",
         help="the diagnosis model's nominal speed: the preset's (rated) or the turbine's steady "
-        "rotor speed at the mean wind (what the refusal's ±25 %% speed band is centred on)",
+        "rotor speed at the mean wind (the refusal's speed band is the controller's, either way)",
     )
     args = ap.parse_args()
     settings = DiagnosisSettings(realizations=100, severity_duration=12.0)

@@ -409,3 +409,17 @@ def test_line_shape_tells_the_pulse_width_not_spall_from_crack(paper):
     # measured: 0.980 and 0.357; what is left between the equal widths is second order (the
     # stiffness pulse acts on the dynamic deflection, the error pulse through k(φ))
     assert cos[0] > 0.95 and cos[1] < 0.6, cos
+
+
+def test_the_length_check_speaks_revolutions_in_the_angle_domain(paper):
+    """A record resampled to the carrier angle is measured in revolutions and its lines in carrier
+    orders (carrier_hz = 1): the refusal said "1.61 s … (3 Hz)" for 1.61 revolutions and order 3."""
+    from epicycle.diagnosis.analysis import check_length
+    from epicycle.io import Recording
+
+    rec = Recording("grid", 512.0, {"motor_current": np.zeros(512)})  # one revolution
+    angle_units = r"revolutions holds .* carrier orders\): need ≥ \S+ carrier revolutions"
+    with pytest.raises(DataError, match=angle_units):
+        check_length(rec, paper, 1.0)
+    with pytest.raises(DataError, match=r" s holds .* Hz\): need ≥ \S+ s$"):
+        check_length(rec, paper, 0.7)

@@ -194,9 +194,12 @@ def check_length(
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
     lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
     if recording.duration < 5 / lowest:
+        # in the angle domain (carrier_hz = 1: one revolution per unit) the units are revolutions
+        # and carrier orders; at a real 1 Hz carrier, seconds and revolutions are the same numbers
+        span, rate = ("carrier revolutions", "carrier orders") if carrier_hz == 1.0 else ("s", "Hz")
         raise DataError(
-            f"{recording.source}: {what} of {recording.duration:.3g} s holds fewer than 5 periods "
-            f"of the lowest defect frequency ({lowest:.4g} Hz): need ≥ {5 / lowest:.3g} s",
+            f"{recording.source}: {what} of {recording.duration:.3g} {span} holds fewer than 5 "
+            f"periods of the lowest defect frequency ({lowest:.4g} {rate}): need ≥ {5 / lowest:.3g} {span}",
             parameter=parameter,
         )
 
