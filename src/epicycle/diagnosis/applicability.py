@@ -48,6 +48,7 @@ The checks return reasons, one short phrase each, empty when the record fits.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -55,7 +56,11 @@ import numpy as np
 
 from epicycle.diagnosis.lines import decimate
 from epicycle.diagnosis.settings import DiagnosisSettings
-from epicycle.diagnosis.stator import STATOR_SIGNAL, electrical_turns_per_carrier_turn
+from epicycle.diagnosis.stator import (
+    STATOR_SIGNAL,
+    electrical_turns_per_carrier_turn,
+    generator_turns_per_carrier_turn,
+)
 from epicycle.errors import DataError
 from epicycle.signal import psd
 
@@ -121,6 +126,7 @@ class SpeedBand:
     low_hz: float
     high_hz: float
     source: str
+    nominal_hz: float | None = None  # the centre of a DC rig's ±25 % band; None for a turbine's
 
 
 def _controller_file(config) -> str | None:
@@ -138,6 +144,16 @@ def _controller_file(config) -> str | None:
     if named is not None and named.startswith("rosco:"):
         return str(case_folder(named) / DISCON_FILE)
     return named
+
+
+@functools.lru_cache(maxsize=8)
+def _controller_speeds(path: str, mtime_ns: int) -> tuple[float, float]:
+    """A ROSCO parameter file's minimum and rated generator speeds (rad/s), read once per file
+    version (``mtime_ns``): the checks ask for them several times per record."""
+    from epicycle.io.turbine import read_discon
+
+    d = read_discon(path)
+    return float(d["VS_MinOMSpd"]), max(float(d["VS_RefSpd"]), float(d["PC_RefSpd"]))
 
 
 def speed_band(config) -> SpeedBand | None:
@@ -159,16 +175,12 @@ def speed_band(config) -> SpeedBand | None:
             (1 - SPEED_RANGE) * nominal,
             (1 + SPEED_RANGE) * nominal,
             f"±{100 * SPEED_RANGE:.0f} % of the config's nominal {nominal:.4g} Hz",
+            nominal,
         )
     from pathlib import Path
 
-    from epicycle.io.turbine import read_discon
-
-    d = read_discon(str(path))
-    gs = config.gear_set
-    r_out = 1.0 + gs.ring_teeth / gs.sun_teeth if config.model.drive == "carrier" else 1.0
-    ratio = float(config.generator.gear_ratio) * r_out  # generator turns per carrier turn
-    w_min, w_rated = float(d["VS_MinOMSpd"]), max(float(d["VS_RefSpd"]), float(d["PC_RefSpd"]))
+    w_min, w_rated = _controller_speeds(str(path), Path(path).stat().st_mtime_ns)
+    ratio = generator_turns_per_carrier_turn(config)
     hz = 1.0 / (2 * math.pi * ratio)
     return SpeedBand(
         (1 - TURBINE_MARGIN) * w_min * hz,
@@ -215,8 +227,8 @@ def speed_misfit(config, carrier_hz: float, source: str) -> str | None:
     band = speed_band(config)
     if band is None or band.low_hz <= carrier_hz <= band.high_hz:
         return None
-    if _controller_file(config) is None:  # the DC rigs' message, as before
-        nominal = _nominal_carrier_hz(config)
+    nominal = band.nominal_hz
+    if nominal is not None:  # the DC rigs' message, as before
         return (
             f"carrier {carrier_hz:.4g} Hz (from the {source}) is {100 * (carrier_hz / nominal - 1):+.0f} % "
             f"off the config's nominal {nominal:.4g} Hz (plausible within ±{100 * SPEED_RANGE:.0f} %)"

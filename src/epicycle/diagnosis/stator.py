@@ -84,11 +84,19 @@ def stator_signals(
     return np.gradient(phase) * (fs / (2 * math.pi)), phase
 
 
+def generator_turns_per_carrier_turn(config) -> float:
+    """``G·r_out``: mechanical revolutions of the generator per carrier revolution (``r_out`` the
+    stage's sun-to-carrier ratio when the carrier drives, else 1)."""
+    from epicycle.gears.kinematics import speed_ratio
+
+    gs = config.gear_set
+    r_out = speed_ratio(gs.sun_teeth, gs.ring_teeth) if config.model.drive == "carrier" else 1.0
+    return config.generator.gear_ratio * r_out
+
+
 def electrical_turns_per_carrier_turn(config) -> float:
     """``p·G·r_out``: electrical revolutions of the generator per carrier revolution."""
-    gs, gen = config.gear_set, config.generator
-    r_out = 1.0 + gs.ring_teeth / gs.sun_teeth if config.model.drive == "carrier" else 1.0
-    return gen.pole_pairs * gen.gear_ratio * r_out
+    return config.generator.pole_pairs * generator_turns_per_carrier_turn(config)
 
 
 def is_stator_record(recording) -> bool:

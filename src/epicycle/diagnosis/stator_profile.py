@@ -117,13 +117,16 @@ def _unstable_between(config, speed: np.ndarray) -> str:
     lightly damped mode (:func:`epicycle.dynamics.parametric.resonances_between`), or ''."""
     from epicycle.dynamics.parametric import resonances_between
 
-    zones = resonances_between(config, float(np.min(speed)), float(np.max(speed)))
-    return "".join(
-        f": the record's speed ({np.min(speed):.3g}–{np.max(speed):.3g} rad/s) crosses {z.carrier_speed:.3g} "
+    low, high = float(np.min(speed)), float(np.max(speed))
+    zones = resonances_between(config, low, high)
+    if not zones:
+        return ""
+    z = zones[0]
+    return (
+        f": the record's speed ({low:.3g}–{high:.3g} rad/s) crosses {z.carrier_speed:.3g} "
         f"rad/s, where the model's {z.frequency_hz:.4g} Hz {z.type} mode (ζ {z.damping_ratio:.2g}) is "
         f"parametrically unstable (mesh-stiffness harmonic {z.harmonic} at twice its frequency): its "
         "oscillation grows there, in the model, not necessarily in the machine"
-        for z in zones[:1]
     )
 
 

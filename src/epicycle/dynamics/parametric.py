@@ -74,16 +74,20 @@ def parametric_resonances(modal, harmonics: int = 6, max_damping: float = 0.05) 
     -------
     list of ParametricResonance
     """
+    from epicycle.gears.kinematics import rotational_harmonics
+
     config = modal.config
     gs = config.gear_set
-    in_phase = config.mesh.phasing == "in_phase"
+    if config.mesh.phasing == "in_phase":  # every harmonic reaches the rotational modes
+        reaching = set(range(1, harmonics + 1))
+    else:
+        reaching = set(rotational_harmonics(gs.sun_teeth, gs.n_planets, harmonics))
     out = []
     for m in modal.groups():
         if m.type == "rigid body" or not m.damping_ratio <= max_damping:
             continue
         for h in range(1, harmonics + 1):
-            rotational = in_phase or (h * gs.sun_teeth) % gs.n_planets == 0
-            if rotational != (m.type == "rotational"):
+            if (h in reaching) != (m.type == "rotational"):
                 continue
             f_m = 2 * m.frequency_hz / h
             out.append(

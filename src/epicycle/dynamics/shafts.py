@@ -23,6 +23,13 @@ from epicycle.dynamics.layout import LinearLayout
 from epicycle.rotor.aero import pack_table
 
 _HSS = ("hss_on", "hss_stiffness", "hss_damping", "generator_shaft_inertia")
+_SPRING = np.array([[1.0, -1.0], [-1.0, 1.0]])  # a spring between two coordinates, per unit stiffness
+
+
+def _output_member(model, q: LinearLayout) -> tuple[int, float]:
+    """The stage's output member (the sun when the carrier drives, else the carrier): its
+    coordinate and radius."""
+    return (q.sun, model.geometry.r_bs) if model.drive_carrier else (q.carrier, model.geometry.r_c)
 
 
 def generator_shaft_inertia(config, turbine) -> float:
@@ -70,18 +77,18 @@ def add_shaft_terms(config, model, q: LinearLayout, mass: np.ndarray, K: np.ndar
     g, tv = model.geometry, model.turbine
     # the low-speed shaft between u_R and u_c, both r_c·θ
     mass[q.rotor] = tv.rotor_inertia / g.r_c**2
-    shaft = np.array([[1.0, -1.0], [-1.0, 1.0]]) / g.r_c**2
+    shaft = _SPRING / g.r_c**2
     ends = np.ix_([q.carrier, q.rotor], [q.carrier, q.rotor])
     K[ends] += tv.shaft_stiffness * shaft
     C[ends] += tv.shaft_damping * shaft
     if q.generator is None:
         return
-    out, r_out = (q.sun, g.r_bs) if model.drive_carrier else (q.carrier, g.r_c)
+    out, r_out = _output_member(model, q)
     scale = tv.gear_ratio**2 / r_out**2
     mass[q.generator] = generator_shaft_inertia(config, tv) * scale
     ends = np.ix_([out, q.generator], [out, q.generator])
-    K[ends] += tv.hss_stiffness * scale * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    C[ends] += tv.hss_damping * scale * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    K[ends] += tv.hss_stiffness * scale * _SPRING
+    C[ends] += tv.hss_damping * scale * _SPRING
 
 
 def shaft_energies(model, q: LinearLayout, phi: np.ndarray, total: float) -> dict[str, float]:
@@ -93,7 +100,7 @@ def shaft_energies(model, q: LinearLayout, phi: np.ndarray, total: float) -> dic
     twist = (phi[q.rotor] - phi[q.carrier]) / g.r_c
     out = {"low_speed_shaft": float(tv.shaft_stiffness * twist**2 / total)}
     if q.generator is not None:
-        o, r_out = (q.sun, g.r_bs) if model.drive_carrier else (q.carrier, g.r_c)
+        o, r_out = _output_member(model, q)
         twist_h = tv.gear_ratio * (phi[o] - phi[q.generator]) / r_out
         out["high_speed_shaft"] = float(tv.hss_stiffness * twist_h**2 / total)
     return out

@@ -33,6 +33,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from epicycle.errors import ConfigError, SolverError
+from epicycle.gears.kinematics import speed_ratio
 from epicycle.io import ModelInputs
 from epicycle.rotor.wind import steady_wind, turbulent_wind
 
@@ -154,7 +155,7 @@ def turbine_operating_point(config, data, wind: float) -> TurbineOperatingPoint:
 
 def _stage_ratio(config) -> float:
     gs = config.gear_set
-    return 1.0 + gs.ring_teeth / gs.sun_teeth
+    return speed_ratio(gs.sun_teeth, gs.ring_teeth)
 
 
 class FixedController:
