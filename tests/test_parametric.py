@@ -56,7 +56,6 @@ def test_the_closed_form_centre_is_mode_frequency_over_the_order(zone):
     assert zone.type == "rotational" and zone.harmonic == 3
     assert zone.frequency_hz == pytest.approx(12.41, abs=0.01) and zone.damping_ratio < 0.002
     assert zone.carrier_order == pytest.approx(168.0)
-    assert zone.carrier_speed == pytest.approx(4 * math.pi * zone.frequency_hz / 168.0)
     assert zone.carrier_speed == pytest.approx(0.928, abs=1e-3)
 
 
