@@ -135,6 +135,36 @@ def test_a_model_without_series_is_unchanged_by_the_feature():
     assert m.parameter("motor_kind") == build_model(cfg).parameter("motor_kind")
 
 
+def test_diagnosis_step_response_is_the_pi_loops():
+    # the diagnosis predicts the loop's lag from a short step run of the model (profile.py); its
+    # step response is the rigid drive train's PI loop above, to the mesh compliance's difference
+    from epicycle.diagnosis.profile import PROFILE_RATE_HZ, STEP_LEAD_S, loop_step_response
+
+    step = loop_step_response(paper(), FS, 20.0)  # 20 Hz smoothing: far above the 0.4 Hz loop
+    tau = np.arange(step.size) / PROFILE_RATE_HZ - STEP_LEAD_S
+    _, theory = signal.step(loop(paper())[0], T=tau[tau >= 0])
+    after = tau[tau >= 0] >= 0.1  # the zero-phase smoothing answers within 0.05 s of the step
+    assert np.abs(step[tau >= 0] - theory)[after].max() < 0.005  # the mesh ripple: ±0.001 left
+    assert np.abs(step[tau <= -0.1]).max() < 0.005
+    assert step[-1] == pytest.approx(1.0, abs=2e-3)  # a type-1 loop: no steady error
+
+
+def test_predicted_speed_is_what_a_run_along_the_profile_follows():
+    # the set point's correction rests on the speed predicted by convolution with the step
+    # response: on a ±8 % swing at 0.1 Hz it is the speed a full run follows, to a tenth of the lag
+    from epicycle.diagnosis.profile import followed_speed, loop_step_response, set_point_series
+
+    t = np.arange(0.0, 25.0, 0.05)
+    w = W0 * (1 + 0.08 * np.sin(2 * np.pi * 0.1 * t))
+    res = simulate(paper(), 20.0, FS, inputs=ModelInputs(set_point_series=(t, w)))
+    ts, run = set_point_series(paper(), res["carrier_angle"], FS, 2.0)
+    at = ts <= 18.0  # the last seconds: the smoothing's edge
+    predicted = followed_speed(w, loop_step_response(paper(), FS, 2.0))[: ts.size][at]
+    lag = w[: ts.size][at] - run[at]
+    assert np.abs(lag).max() > 0.01 * W0  # a real lag, a fifth of the swing
+    assert np.abs(predicted - run[at]).max() < 0.1 * np.abs(lag).max()
+
+
 # ------------------------------------------------------------------------------ configuration
 def test_file_resolves_against_the_config_folder_and_round_trips(tmp_path, capsys):
     folder = tmp_path / "rig"

@@ -6,11 +6,12 @@ import logging
 import math
 import warnings
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import numpy as np
 
-from epicycle.diagnosis.analysis import analyse, check_length
+from epicycle.diagnosis.analysis import analyse, check_length, likely_location
 from epicycle.diagnosis.angle import angle_frame, carrier_angle
 from epicycle.diagnosis.applicability import check_channels, misfits, speed_band
 from epicycle.diagnosis.baselines import null_from_baselines
@@ -27,7 +28,7 @@ from epicycle.diagnosis.planets import (
 from epicycle.diagnosis.profile import PROFILE_MIN_VARIATION, profile_drive
 from epicycle.diagnosis.result import DiagnosisResult
 from epicycle.diagnosis.settings import DiagnosisSettings
-from epicycle.diagnosis.severity import config_at_speed, severity, simulated_recording
+from epicycle.diagnosis.severity import config_at_speed, first_fit_run, severity, simulated_recording
 from epicycle.diagnosis.speed import estimate_carrier_hz
 from epicycle.diagnosis.stator import is_stator_record, stator_record
 from epicycle.diagnosis.stator_profile import (
@@ -50,6 +51,9 @@ SEVERITY_KIND = (
 )
 SEVERITY_PERIODS = 40  # model time per severity run: periods of the lowest defect frequency (15 put a
 # planet spall 27 % high: at the coarser resolution the mesh line's leakage skirt raises the floors)
+# the severity fit's first run starts beside the null's healthy run when a location's exclusive
+# lines stand this far out of the noise (analysis.likely_location; healthy records: ≤ 2.2 in 8)
+GUESS_SCORE = 3.0
 
 
 def diagnose(
@@ -152,9 +156,20 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     sim_duration = settings.severity_duration or max(SEVERITY_PERIODS / lowest, 2.0)
     sim_fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
     chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
-    a, null_source, drive = null_analysis(
+    with_angle = replace(recording, carrier_angle=angle)  # the tacholess angle too: profiles follow it
+    drive, described = None, ""
+    if baseline is None and frame.variation > PROFILE_MIN_VARIATION and not follows_torque(config):
+        drive, described = profile_drive(config, with_angle, angle, frame.tracking_hz, sim_fs, chans)
+    # the severity fit's first model run starts beside the null's when a location stands out
+    ahead = ThreadPoolExecutor(max_workers=1)
+    guess, score = (None, 0.0) if stator else likely_location(in_angle, config, settings, 1.0)
+    early = None
+    if score >= GUESS_SCORE:
+        early = ahead.submit(first_fit_run, at_speed, guess, sim_duration, sim_fs, chans, drive)
+    ahead.shutdown(wait=False)
+    a, null_source = null_analysis(
         in_angle,
-        replace(recording, carrier_angle=angle),  # the tacholess angle too: the profile follows it
+        with_angle,
         frame,
         config,
         settings,
@@ -163,6 +178,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         bins,
         at_speed,
         (sim_duration, sim_fs, chans),
+        (drive, described),
     )
     averages, indicators = {}, dict(a.indicators)
     if "vibration" in full.channels:
@@ -182,7 +198,17 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     withheld = severity_withheld(config, frame.variation) if detected and stator else ""
     if detected and not withheld:
         estimate = severity(
-            in_angle, at_speed, location, a, settings, sim_duration, sim_fs, chans, frame, along=drive
+            in_angle,
+            at_speed,
+            location,
+            a,
+            settings,
+            sim_duration,
+            sim_fs,
+            chans,
+            frame,
+            along=drive,
+            early=early if location == guess else None,
         )
         if estimate is not None:
             size, interval, crack = estimate.depth, estimate.interval, estimate.crack
@@ -220,27 +246,26 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     )
 
 
-def null_analysis(in_angle, recording, frame, config, settings, baseline, baselines, bins, at_speed, sim):
+def null_analysis(
+    in_angle, recording, frame, config, settings, baseline, baselines, bins, at_speed, sim, profile
+):
     """Steps 2–4 on the record in the angle domain ``in_angle`` (``recording`` in time, with its
     carrier angle, measured or tacholess), with the null they rest on, and its
     description: the healthy model's lines (at the record's speed profile when the speed varies,
+    ``profile`` = (:class:`~epicycle.diagnosis.profile.ProfileDrive` or None, its description),
     :mod:`epicycle.diagnosis.profile`; or the measured ``baseline``'s) leave the families; the
     thresholds come from the ``baselines`` in the record's cell when there are enough
-    (:mod:`epicycle.diagnosis.baselines`), else from the model's null. Also returns the
-    :class:`~epicycle.diagnosis.profile.ProfileDrive` the healthy model followed (None at constant
-    speed, with a measured baseline, or for a drive whose profile is not rebuilt): the severity
-    fit's runs follow it too."""
+    (:mod:`epicycle.diagnosis.baselines`), else from the model's null."""
     duration, fs, chans = sim
-    described, drive, model = "the healthy model at the record's mean speed", None, None
+    described, model = "the healthy model at the record's mean speed", None
+    drive, text = profile
     if baseline is None:
         if frame.variation > PROFILE_MIN_VARIATION and follows_torque(config):  # a PMSG's stator
             model, described = stator_profile_recording(  # currents: diagnosis/stator_profile.py
                 config, recording, recording.carrier_angle, frame.tracking_hz, fs, chans
             )
         elif frame.variation > PROFILE_MIN_VARIATION:
-            drive, described = profile_drive(
-                config, recording, recording.carrier_angle, frame.tracking_hz, fs, chans
-            )
+            described = text
             model = None if drive is None else drive.run(config.with_defects())
         baseline = model or simulated_recording(at_speed, duration, fs, chans)
         angle = None
@@ -249,7 +274,7 @@ def null_analysis(in_angle, recording, frame, config, settings, baseline, baseli
         angle, _ = carrier_angle(baseline, config, estimate_carrier_hz(baseline, config)[0])
     model_null = f"model: lines of {described} left out, {settings.null_noise} noise"
     if not baselines:
-        return analyse(in_angle, config, settings, 1.0, frame.record(baseline, angle)), model_null, drive
+        return analyse(in_angle, config, settings, 1.0, frame.record(baseline, angle)), model_null
     ones = dict.fromkeys(LOCATIONS, 1.0)
     first = analyse(
         in_angle, config, settings, 1.0, frame.record(baseline, angle), thresholds=ones, indicators=False
@@ -259,4 +284,4 @@ def null_analysis(in_angle, recording, frame, config, settings, baseline, baseli
     )
     if tones is None:
         text = f"{model_null} ({text})"
-    return analyse(in_angle, config, settings, 1.0, families=families, tones=tones), text, drive
+    return analyse(in_angle, config, settings, 1.0, families=families, tones=tones), text

@@ -9,8 +9,9 @@ whole length, and the model run is brought to the angle domain with its own carr
 
 - a speed-controlled drive: the speed becomes the controller's set-point series
   (``ModelInputs(set_point_series=...)``, what ``controller.set_point_file`` holds), corrected
-  once by the speed a first run missed (the speed loop lags its set point; after the correction
-  the paper rig follows a ±8 % swing to within 0.5 % of its mean speed, against 0.8 % without);
+  once by the speed the loop would miss, predicted from its step response in a short run
+  (:func:`loop_step_response`; after the correction the paper rig follows a ±8 % swing to within
+  0.5 % of its mean speed, against 0.8 % without);
 - a torque drive (``motor.kind = "torque"``, what ``motor.torque_file`` drives): the input torque
   that makes the drive train follow the speed, rebuilt by inverting its rigid-body equation,
   ``T(t) = J·ω̇_in + T_ss(ω_in)`` (:func:`torque_series`): ``J`` the inertia of the whole train
@@ -35,6 +36,12 @@ from epicycle.io import ModelInputs, Recording
 
 PROFILE_MIN_VARIATION = 0.005  # below ±0.5 % the record's speed is constant for the model
 PROFILE_RATE_HZ = 20.0  # points per second of the set-point and torque series
+# the speed loop's lag (profile_drive) from a step run: the step, the response kept before the step
+# (the zero-phase smoothing answers early) and after it (paper rig: within 1e-4 of its end 4.6 s after it)
+STEP_SIZE = 0.01
+STEP_LEAD_S = 1.0
+STEP_SETTLE_S = 6.0
+STEP_TAIL_S = 2.0  # settled: the response's last seconds flat to 1 %
 LEAD_S = 2.0  # lead-in of a torque-driven model run before the record's first sample, s
 
 
@@ -169,6 +176,56 @@ class ProfileDrive:
         return Recording("model", res.fs, chans, res["carrier_angle"][cut])
 
 
+def loop_step_response(config, fs: float, tracking_hz: float) -> np.ndarray:
+    """The speed loop's response to a small step of its set point, per unit of the step, at
+    ``PROFILE_RATE_HZ`` points a second from :data:`STEP_LEAD_S` before the step to
+    :data:`STEP_SETTLE_S` after it: a short run of ``config`` (speed-controlled, from its operating
+    point at ``controller.set_point``, output at ``fs``) whose speed is measured as a record's is
+    (:func:`set_point_series`, smoothed to ``tracking_hz``: the smoothing's own lag included).
+
+    Convolved with a set-point series (:func:`followed_speed`), it predicts the speed a full run
+    would follow, while the loop stays linear over the swing (its voltage within its limits)."""
+    from epicycle.diagnosis.severity import model_config
+    from epicycle.dynamics.simulation import simulate
+
+    w0 = config.controller.set_point
+    t_step = STEP_LEAD_S + 1.0  # a second more before the window: the smoothing's edge
+    end = t_step + STEP_SETTLE_S + 1.0
+    t = np.array([0.0, t_step, t_step + 1e-3, end + 1.0])
+    w = w0 * np.array([1.0, 1.0, 1.0 + STEP_SIZE, 1.0 + STEP_SIZE])
+    res = simulate(model_config(config), end, fs, inputs=ModelInputs(set_point_series=(t, w)))
+    ts, ws = set_point_series(config, res["carrier_angle"], res.fs, tracking_hz)
+    k = np.arange(-round(STEP_LEAD_S * PROFILE_RATE_HZ), round(STEP_SETTLE_S * PROFILE_RATE_HZ) + 1)
+    return (np.interp(t_step + k / PROFILE_RATE_HZ, ts, ws) - w0) / (w0 * STEP_SIZE)
+
+
+def followed_speed(w: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """The speed a linear loop with the step response ``step`` (:func:`loop_step_response`,
+    ``PROFILE_RATE_HZ`` points a second, :data:`STEP_LEAD_S` of it before the step) follows when
+    its set point runs through ``w`` (the same rate) from a steady start at ``w[0]``: the set
+    point's increments convolved with the step response (scipy.signal).
+
+    Examples
+    --------
+    A loop that lags by one sample, and one that follows exactly:
+
+    >>> lead = round(STEP_LEAD_S * PROFILE_RATE_HZ)
+    >>> late = np.r_[np.zeros(lead + 1), np.ones(10)]
+    >>> followed_speed(np.array([1.0, 2.0, 4.0, 4.0]), late).tolist()
+    [1.0, 1.0, 2.0, 4.0]
+    >>> exact = np.r_[np.zeros(lead), np.ones(11)]
+    >>> followed_speed(np.array([1.0, 2.0, 4.0, 4.0]), exact).tolist()
+    [1.0, 2.0, 4.0, 4.0]
+    """
+    from scipy.signal import convolve
+
+    lead = round(STEP_LEAD_S * PROFILE_RATE_HZ)
+    increments = np.diff(w, prepend=w[0])
+    settled = np.r_[step, np.full(w.size, step[-1])]  # past its end the loop has settled
+    # sample i + lead of the convolution: each increment m answered at lag i − m
+    return w[0] + convolve(increments, settled)[lead : lead + w.size]
+
+
 def profile_drive(
     config, recording: Recording, angle: np.ndarray, tracking_hz: float, fs: float, channels
 ) -> tuple[ProfileDrive | None, str]:
@@ -178,7 +235,8 @@ def profile_drive(
     aerodynamic rotor), and for a PMSG (not used automatically yet: :func:`torque_drive`).
 
     A torque drive gets :func:`torque_series`; a speed-controlled drive the record's speed as its
-    set point, corrected once by the speed a first healthy run missed (the loop's lag)."""
+    set point, corrected once by the speed the loop would miss (its lag: :func:`loop_step_response`
+    and :func:`followed_speed`)."""
     chans = tuple(channels)
     start = {"solver.initial_state": "operating_point"}
     torque_drive_kind = config.motor.kind == "torque" and not config.controller.enabled
@@ -189,13 +247,22 @@ def profile_drive(
         return None, "the healthy model at the record's mean speed (this drive's profile is not rebuilt)"
     t, w = set_point_series(config, angle, recording.fs, tracking_hz)
     sets = {**start, "controller.set_point": float(w[0]), "controller.set_point_file": None}
-    # the speed loop lags its set point (paper rig: a fifth of a 0.1 Hz swing): one run with the
-    # measured speed as set point, then the set point corrected by the speed it missed
-    first = ProfileDrive(sets, ModelInputs(set_point_series=(t, w)), 0.0, recording.duration, fs, chans)
-    angle1 = first.run(config.with_defects()).carrier_angle
-    t1, w1 = set_point_series(config, angle1, fs, tracking_hz)
-    w = w + (w - np.interp(t, t1, w1))
-    drive = ProfileDrive(sets, ModelInputs(set_point_series=(t, w)), 0.0, recording.duration, fs, chans)
+    # the speed loop lags its set point (paper rig: a fifth of a 0.1 Hz swing): the set point
+    # corrected once by the speed the loop misses following the measured speed, predicted from
+    # its step response (on the paper rig's ±8 % swings within 0.08 % of the mean speed of what
+    # a full run along the profile follows, in a fifth of the time); a loop slower than the step
+    # run is measured by that full run
+    step = loop_step_response(config.with_defects().with_overrides(sets), fs, tracking_hz)
+    tail = step[-round(STEP_TAIL_S * PROFILE_RATE_HZ) :]
+    if np.ptp(tail) < 0.01 * max(abs(tail[-1]), 1e-12):
+        followed = followed_speed(w, step)
+    else:
+        first = ProfileDrive(sets, ModelInputs(set_point_series=(t, w)), 0.0, recording.duration, fs, chans)
+        t1, w1 = set_point_series(config, first.run(config.with_defects()).carrier_angle, fs, tracking_hz)
+        followed = np.interp(t, t1, w1)
+    drive = ProfileDrive(
+        sets, ModelInputs(set_point_series=(t, 2 * w - followed)), 0.0, recording.duration, fs, chans
+    )
     return drive, "the healthy model driven by the record's speed profile"
 
 

@@ -113,6 +113,24 @@ def static_deflection(config) -> float:
     return max(abs(op.mesh_force) / min(config.mesh.sun_stiffness, config.mesh.ring_stiffness), 1e-7)
 
 
+def first_depth(config) -> float:
+    """The first spall depth the severity fit tries, m: 5 % of :func:`static_deflection`."""
+    return 0.05 * static_deflection(config)
+
+
+def fit_run(config, duration: float, fs: float, chans: Sequence[str], along=None) -> Recording:
+    """One model run of the severity fit: ``config`` (its equivalent defect included) along the
+    record's profile (``along``, a :class:`~epicycle.diagnosis.profile.ProfileDrive`) or, without
+    it, ``duration`` s at the mean speed; a noise-free record of ``chans`` at ``fs``."""
+    return simulated_recording(config, duration, fs, chans) if along is None else along.run(config)
+
+
+def first_fit_run(config, location: str, duration: float, fs: float, chans: Sequence[str], along=None):
+    """The severity fit's first run (:func:`fit_run`) for a defect on ``location``: the equivalent
+    spall of :func:`first_depth`. The diagnosis may start it before the location is decided."""
+    return fit_run(equivalent_spall(config, location, first_depth(config)), duration, fs, chans, along)
+
+
 def fit_size(
     model_excess: Callable[[float], float],
     measured: float,
@@ -162,6 +180,7 @@ def severity(
     chans: Sequence[str],
     frame,
     along=None,
+    early=None,
 ) -> SeverityEstimate | None:
     """The equivalent spall depth (m) matching the measured excess family power of ``location``,
     the equivalent root crack, the TE area and their 95 % intervals
@@ -172,77 +191,95 @@ def severity(
     channels ``chans``, at the record's mean speed) are brought to the same domain and analysed
     with the record's families from ``analysis``. In a linear mesh (no tooth separation, no backlash) the
     spall's power is ∝ depth², and one run gives the depth; otherwise :func:`fit_size` iterates.
-    The crack's power is not quadratic in its loss: ``CRACK_ITERATIONS`` runs, from the loss whose
-    first-order TE area is the spall's. The model-form runs (:func:`epicycle.diagnosis.uncertainty.
-    perturbations`, and the nominal model they are compared with) are shorter: ``SENSITIVITY_PERIODS``
-    of the located defect's period after ``SETTLING_PERIODS`` (at least 5.5 periods of the lowest
-    defect frequency, at most ``duration``). With ``along`` (a
-    :class:`~epicycle.diagnosis.profile.ProfileDrive`: the record's speed varies) the spall and
-    crack fits' runs follow the record's own operating profile for its whole length, as the null's
-    healthy model does (a swing sweeps the mesh load and the modes the family's lines sit on); the
-    model-form runs stay at the mean speed, each compared with the nominal run of the same kind.
+    The model-form runs (:func:`epicycle.diagnosis.uncertainty.perturbations`, and the nominal
+    model they are compared with) are shorter: ``SENSITIVITY_PERIODS`` of the located defect's
+    period after ``SETTLING_PERIODS`` (at least 5.5 periods of the lowest defect frequency, at
+    most ``duration``). The equivalent crack is the loss whose run of that kind carries the fitted
+    spall's power; its power is not quadratic in its loss: ``CRACK_ITERATIONS`` runs, from the loss
+    whose first-order TE area is the spall's. With ``along`` (a
+    :class:`~epicycle.diagnosis.profile.ProfileDrive`: the record's speed varies) the spall fit's
+    runs follow the record's own operating profile for its whole length, as the null's healthy
+    model does (a swing sweeps the mesh load and the modes the family's lines sit on); the
+    model-form and crack runs stay at the mean speed, compared with the nominal run of their kind.
+    ``early``: a future of the fit's first run (:func:`first_fit_run`) started before.
     """
     measured = analysis.excess[location]
     if measured <= 0:
         return None
-    given = {"thresholds": dict.fromkeys(analysis.families, 1.0), "families": analysis.families}
+    given = {
+        "thresholds": dict.fromkeys(analysis.families, 1.0),
+        "families": analysis.families,
+        "indicators": False,
+    }
     runs: dict[str, tuple[float, LineAnalysis]] = {}
 
     def model(config, span: float = duration, settle: float = 0.0) -> LineAnalysis:
         res = frame.record(simulated_recording(config, span, fs, chans, settle))  # in the record's domain
-        return analyse(res, at_speed, settings, analysis.carrier_hz, **given, indicators=False)
+        return analyse(res, at_speed, settings, analysis.carrier_hz, **given)
 
-    def fit_model(config) -> LineAnalysis:  # along the record's profile when it varies
-        if along is None:
-            return model(config)
-        return analyse(
-            frame.record(along.run(config)),
-            at_speed,
-            settings,
-            analysis.carrier_hz,
-            **given,
-            indicators=False,
-        )
+    start = first_depth(at_speed)
 
-    def fitted(kind: str, defective: Callable[[float], Any]) -> Callable[[float], float]:
-        def run(size: float) -> float:
-            runs[kind] = (size, fit_model(defective(size)))
-            return runs[kind][1].excess[location]
-
-        return run
+    def spall(depth: float) -> float:  # along the record's profile when it varies
+        if early is not None and depth == start:
+            record = early.result()
+        else:
+            record = fit_run(equivalent_spall(at_speed, location, depth), duration, fs, chans, along)
+        fitted = analyse(frame.record(record), at_speed, settings, analysis.carrier_hz, **given)
+        runs["spall"] = (depth, fitted)
+        return fitted.excess[location]
 
     linear = not (at_speed.mesh.tooth_separation or at_speed.mesh.backlash > 0)
-    spall = fitted("spall", lambda d: equivalent_spall(at_speed, location, d))
-    depth = fit_size(
-        spall, measured, 0.05 * static_deflection(at_speed), math.inf, 1 if linear else FIT_ITERATIONS
-    )
-    if depth is None:
-        return None
-    mesh = "ring" if location == "ring" else "sun"
-    gs = at_speed.gear_set
-    teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[location]
-    first = (
-        depth
-        * (10.0 / 360 * teeth)
-        / (static_mesh_deflection(at_speed, mesh) * crack_width_periods(at_speed, location, mesh))
-    )
-    crack = fitted("crack", lambda x: equivalent_crack(at_speed, location, x))
 
     # the analysis reads orders of the carrier: its frequencies × the carrier frequency are Hz
     period = 1 / (analysis.frequencies[DEFECT_FREQUENCY[location]] * frame.carrier_hz)
     lowest = min(analysis.frequencies[v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
     span = min(max(SENSITIVITY_PERIODS * period, 5.5 / lowest), duration)
 
-    def perturbed(overrides: dict[str, Any]) -> LineAnalysis:  # shorter runs, after settling
-        config = equivalent_spall(at_speed.with_overrides(overrides), location, depth)
+    def short(config) -> LineAnalysis:  # at the mean speed, after settling
         return model(config, span, SETTLING_PERIODS * period)
 
-    # two lanes: the crack fit's runs follow one another, the model-form runs are independent; the
-    # solver and the kernel release the GIL, so on two cores they run side by side
+    def perturbed(overrides: dict[str, Any], depth: float) -> LineAnalysis:
+        return short(equivalent_spall(at_speed.with_overrides(overrides), location, depth))
+
+    overrides = [{}] + [o for _, o, _ in perturbations(at_speed)]
+    # the solver and the kernel release the GIL: on two cores the runs go side by side. In a linear
+    # mesh the power is ∝ depth², so the model-form runs (ratios to the first, nominal one) can
+    # run at the first depth tried, beside the fit; otherwise they wait for the fitted depth
     with ThreadPoolExecutor(max_workers=2) as pool:
-        crack_fit = pool.submit(
-            fit_size, crack, measured, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS
+        if linear:
+            fit = pool.submit(fit_size, spall, measured, start, math.inf, 1)
+            at = start
+            varied_runs = [pool.submit(perturbed, o, at) for o in overrides]
+            depth = fit.result()
+        else:
+            depth = fit_size(spall, measured, start, math.inf, FIT_ITERATIONS)
+            at = depth
+            varied_runs = [] if depth is None else [pool.submit(perturbed, o, at) for o in overrides]
+        if depth is None:
+            for run in varied_runs:
+                run.cancel()
+            return None
+        # the equivalent crack: the loss whose short run at the mean speed carries the power of
+        # the fitted spall's (the nominal model-form run, scaled to the fitted depth), from the
+        # loss whose first-order TE area is the spall's (CRACK_ITERATIONS runs; as the record's
+        # speed varies, crack and spall on one gear are taken to follow the profile alike)
+        nominal = varied_runs[0].result()
+        mesh = "ring" if location == "ring" else "sun"
+        gs = at_speed.gear_set
+        teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[location]
+        first = (
+            depth
+            * (10.0 / 360 * teeth)
+            / (static_mesh_deflection(at_speed, mesh) * crack_width_periods(at_speed, location, mesh))
         )
-        varied = list(pool.map(perturbed, [{}] + [o for _, o, _ in perturbations(at_speed)]))
-        loss = crack_fit.result()
-    return assess(analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS)
+
+        def crack(loss: float) -> float:
+            runs["crack"] = (loss, short(equivalent_crack(at_speed, location, loss)))
+            return runs["crack"][1].excess[location]
+
+        target = nominal.excess[location] * (depth / at) ** 2
+        loss = fit_size(crack, target, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
+        varied = [run.result() for run in varied_runs]
+    return assess(
+        analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS, at
+    )
