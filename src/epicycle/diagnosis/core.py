@@ -157,27 +157,12 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     sim_fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
     chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
     with_angle = replace(recording, carrier_angle=angle)  # the tacholess angle too: profiles follow it
-    drive, described = None, ""
-    if baseline is None and frame.variation > PROFILE_MIN_VARIATION and not follows_torque(config):
-        drive, described = profile_drive(config, with_angle, angle, frame.tracking_hz, sim_fs, chans)
-    # the severity fit's first model run starts beside the null's when a location stands out
-    ahead = ThreadPoolExecutor(max_workers=1)
-    guess, score = (None, 0.0) if stator else likely_location(in_angle, config, settings, 1.0)
-    early = None
-    if score >= GUESS_SCORE:
-        early = ahead.submit(first_fit_run, at_speed, guess, sim_duration, sim_fs, chans, drive)
-    ahead.shutdown(wait=False)
+    sim = (sim_duration, sim_fs, chans)
+    drive, described, guess, early = model_runs(
+        in_angle, with_angle, frame, config, settings, at_speed, baseline, sim, stator
+    )
     a, null_source = null_analysis(
-        in_angle,
-        with_angle,
-        frame,
-        config,
-        settings,
-        baseline,
-        baselines,
-        bins,
-        at_speed,
-        (sim_duration, sim_fs, chans),
+        in_angle, with_angle, frame, config, settings, baseline, baselines, bins, at_speed, sim,
         (drive, described),
     )
     averages, indicators = {}, dict(a.indicators)
@@ -244,6 +229,28 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         spectrum=a.spectra,
         null_source=null_source,
     )
+
+
+def model_runs(in_angle, recording, frame, config, settings, at_speed, baseline, sim, stator: bool):
+    """The model drive along ``recording``'s speed profile (:func:`~epicycle.diagnosis.profile.
+    profile_drive`: when the speed varies, without a measured ``baseline``; else None) and its
+    description, and the severity fit's first run started early: the location guessed from the
+    record alone (:func:`~epicycle.diagnosis.analysis.likely_location`) and a future of that run
+    (None when no location stands out by :data:`GUESS_SCORE`, and for a ``stator`` record)."""
+    duration, fs, chans = sim
+    drive, described = None, ""
+    if baseline is None and frame.variation > PROFILE_MIN_VARIATION and not follows_torque(config):
+        angle = recording.carrier_angle
+        drive, described = profile_drive(config, recording, angle, frame.tracking_hz, fs, chans)
+    if stator:
+        return drive, described, None, None
+    guess, score = likely_location(in_angle, config, settings, 1.0)
+    if score < GUESS_SCORE:
+        return drive, described, None, None
+    ahead = ThreadPoolExecutor(max_workers=1)  # not waited for: a wrong guess's run ends on its own
+    early = ahead.submit(first_fit_run, at_speed, guess, duration, fs, chans, drive)
+    ahead.shutdown(wait=False)
+    return drive, described, guess, early
 
 
 def null_analysis(
