@@ -44,7 +44,7 @@ from scipy.interpolate import CubicSpline
 from scipy.ndimage import median_filter
 from scipy.signal import butter, sosfiltfilt
 
-from epicycle.diagnosis.severity import equivalent_defect
+from epicycle.diagnosis.severity import equivalent_defect, model_config
 from epicycle.gears.geometry import planet_tooth_count
 from epicycle.io import Recording
 
@@ -237,7 +237,7 @@ def flank_templates(at_speed, depth: float, chans: Sequence[str], mesh_hz: float
     for flank in FLANKS:
         spall = equivalent_defect("planet", "spall", depth, planet=1, flank=flank)
         duration = 1.05 * (TEMPLATE_CYCLES * zp + 1) / mesh_hz
-        res = simulate(at_speed.with_defects(spall), duration, TEMPLATE_RATE * mesh_hz)
+        res = simulate(model_config(at_speed.with_defects(spall)), duration, TEMPLATE_RATE * mesh_hz)
         clock = gs.ring_teeth * res["carrier_angle"] / (2 * math.pi)
         cycles = min(TEMPLATE_CYCLES, int(clock[-1] // zp))
         rows = []

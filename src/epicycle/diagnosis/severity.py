@@ -33,10 +33,12 @@ SENSITIVITY_PERIODS = 16
 SETTLING_PERIODS = 4
 MAX_CRACK_LOSS = 0.95  # an equivalent crack past this loses the tooth: reported as "≥"
 # the absolute tolerance the diagnosis's model runs integrate with, at least (× each state's scale,
-# dynamics.simulation.absolute_tolerances; the presets' 1e-8 is the record's): on nrel-5mw half the
-# solver steps (the rectangular wave's tooth-pair changes set them), and the same diagnoses to four
-# digits (statistics, depth, intervals, crack; paper rig: its interval ends move by 0.2 %)
-MODEL_ATOL = 1e-6
+# dynamics.simulation.absolute_tolerances; the presets' 1e-8 is the record's). On nrel-5mw (whose
+# steps the rectangular wave's tooth-pair changes set) a third of the solver steps of 1e-8, and the
+# defect's signal in the generator current (spall run − healthy run, 20 s) within 9e-5 (30 µm
+# ring spall) and 1.5e-3 (1 µm) of its rms at 1e-8: 3e-3 in power at most. The paper rig's steps
+# are set by its stability limit, not the tolerance
+MODEL_ATOL = 1e-5
 
 
 def config_at_speed(config, carrier_hz: float):
@@ -229,7 +231,6 @@ def severity(
         return fitted.excess[location]
 
     linear = not (at_speed.mesh.tooth_separation or at_speed.mesh.backlash > 0)
-
     # the analysis reads orders of the carrier: its frequencies × the carrier frequency are Hz
     period = 1 / (analysis.frequencies[DEFECT_FREQUENCY[location]] * frame.carrier_hz)
     lowest = min(analysis.frequencies[v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
@@ -241,45 +242,31 @@ def severity(
     def perturbed(overrides: dict[str, Any], depth: float) -> LineAnalysis:
         return short(equivalent_spall(at_speed.with_overrides(overrides), location, depth))
 
-    overrides = [{}] + [o for _, o, _ in perturbations(at_speed)]
-    # the solver and the kernel release the GIL: on two cores the runs go side by side. In a linear
-    # mesh the power is ∝ depth², so the model-form runs (ratios to the first, nominal one) can
-    # run at the first depth tried, beside the fit; otherwise they wait for the fitted depth
+    depth = fit_size(spall, measured, start, math.inf, 1 if linear else FIT_ITERATIONS)
+    if depth is None:
+        return None
+    mesh = "ring" if location == "ring" else "sun"
+    gs = at_speed.gear_set
+    teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[location]
+    first = (
+        depth
+        * (10.0 / 360 * teeth)
+        / (static_mesh_deflection(at_speed, mesh) * crack_width_periods(at_speed, location, mesh))
+    )
+
+    def crack(loss: float) -> float:
+        runs["crack"] = (loss, short(equivalent_crack(at_speed, location, loss)))
+        return runs["crack"][1].excess[location]
+
+    # the solver and the kernel release the GIL: on two cores the runs go side by side
     with ThreadPoolExecutor(max_workers=2) as pool:
-        if linear:
-            fit = pool.submit(fit_size, spall, measured, start, math.inf, 1)
-            at = start
-            varied_runs = [pool.submit(perturbed, o, at) for o in overrides]
-            depth = fit.result()
-        else:
-            depth = fit_size(spall, measured, start, math.inf, FIT_ITERATIONS)
-            at = depth
-            varied_runs = [] if depth is None else [pool.submit(perturbed, o, at) for o in overrides]
-        if depth is None:
-            for run in varied_runs:
-                run.cancel()
-            return None
-        # the equivalent crack: the loss whose short run at the mean speed carries the power of
-        # the fitted spall's (the nominal model-form run, scaled to the fitted depth), from the
-        # loss whose first-order TE area is the spall's (CRACK_ITERATIONS runs; as the record's
-        # speed varies, crack and spall on one gear are taken to follow the profile alike)
-        nominal = varied_runs[0].result()
-        mesh = "ring" if location == "ring" else "sun"
-        gs = at_speed.gear_set
-        teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[location]
-        first = (
-            depth
-            * (10.0 / 360 * teeth)
-            / (static_mesh_deflection(at_speed, mesh) * crack_width_periods(at_speed, location, mesh))
-        )
-
-        def crack(loss: float) -> float:
-            runs["crack"] = (loss, short(equivalent_crack(at_speed, location, loss)))
-            return runs["crack"][1].excess[location]
-
-        target = nominal.excess[location] * (depth / at) ** 2
+        overrides = [{}] + [o for _, o, _ in perturbations(at_speed)]
+        varied_runs = [pool.submit(perturbed, o, depth) for o in overrides]
+        # the equivalent crack: the loss whose run of the model-form runs' kind carries the power
+        # of the nominal one (the fitted spall), from the loss whose first-order TE area is the
+        # spall's (CRACK_ITERATIONS runs; as the record's speed varies, crack and spall on one
+        # gear are taken to follow the profile alike)
+        target = varied_runs[0].result().excess[location]
         loss = fit_size(crack, target, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
         varied = [run.result() for run in varied_runs]
-    return assess(
-        analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS, at
-    )
+    return assess(analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS)

@@ -316,14 +316,13 @@ def assess(
     varied: Sequence[LineAnalysis],
     seed: int,
     ceiling: float,
-    varied_depth: float | None = None,
 ) -> SeverityEstimate:
     """The intervals of a fitted equivalent spall ``depth`` (and crack ``loss``), and the TE area.
 
     ``runs`` holds the fits' last model runs (size, analysis) under "spall" and "crack" (the
-    crack's a run of the same kind as ``varied``'s); ``varied`` the analyses of the model with a
-    spall of ``varied_depth`` (default ``depth``), first as configured (the nominal run the others
-    are compared with), then with each of :func:`perturbations` applied, in that order. The depth's
+    crack's a run of the same kind as ``varied``'s); ``varied`` the analyses of the model with the
+    fitted spall, first as configured (the nominal run the others are compared with), then with
+    each of :func:`perturbations` applied, in that order. The depth's
     interval combines the noise (:func:`noise_spread`) and the
     parameters (:func:`model_spread`, the depth ∝ √power) by :func:`widen`; the crack's loss gets the
     same relative interval (capped at ``ceiling``). The TE area comes from the family's *low lines*
@@ -371,9 +370,8 @@ def assess(
         if loss is not None and loss < ceiling and "crack" in runs:
             l1, a_c = runs["crack"]
             # the crack's run is of the nominal run's kind: its low-line power times the fit
-            # run's over the nominal's at one depth (∝ depth² on those lines)
-            at = depth if varied_depth is None else varied_depth
-            to_fit = at_d1[:, low].sum() * (at / d1) ** 2 / max(float(nominal[:, low].sum()), 1e-300)
+            # run's over the nominal's (at the fitted depth, ∝ depth² on those lines)
+            to_fit = at_d1[:, low].sum() * (depth / d1) ** 2 / max(float(nominal[:, low].sum()), 1e-300)
             c_low = float(_line_excess_of(a_c, lines)[:, low].sum()) * to_fit
             if c_low > 0:
                 first = crack_area(

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from epicycle.config import Config
+from epicycle.config import Config, Crack
 from epicycle.config.limits import MAX_SAMPLES, STREAM_ROW_GROUP_BYTES, check_memory
 from epicycle.dynamics.coordinates import coordinates
 from epicycle.dynamics.integration import MemorySink, Run, integrate
@@ -95,7 +95,8 @@ def _initial_state(config: Config, model: Model, op) -> np.ndarray:
 
 def _tolerance_scales(config: Config, model, op) -> _Scales:
     k_min = min(config.mesh.sun_stiffness, config.mesh.ring_stiffness)
-    te = max((d.size for d in config.defects), default=0.0)
+    # the defects' composite errors, m (a root crack's size is a stiffness loss, not a length)
+    te = max((d.size for d in config.defects if not isinstance(d, Crack)), default=0.0)
     defl = max(abs(op.mesh_force) / k_min, te, 1e-9) if op is not None else max(te, 1e-6)
     omega_n = math.sqrt(config.mesh.sun_stiffness / model.masses[2])
     power = abs(op.input_torque * op.input_speed) if op is not None else 0.0
