@@ -11,6 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from epicycle.config.limits import check_memory, memory_limit
 from epicycle.diagnosis.analysis import analyse, check_length, likely_location
 from epicycle.diagnosis.angle import angle_frame, carrier_angle
 from epicycle.diagnosis.applicability import check_channels, misfits, speed_band
@@ -54,6 +55,9 @@ SEVERITY_PERIODS = 40  # model time per severity run: periods of the lowest defe
 # the severity fit's first run starts beside the null's healthy run when a location's exclusive
 # lines stand this far out of the noise (analysis.likely_location; healthy records: ≤ 2.2 in 8)
 GUESS_SCORE = 3.0
+# peak memory of a diagnosis per sample and channel of the record, B (tracemalloc: 93–115 B on
+# 60 and 120 s paper records at 10 kHz, constant speed and a ±8 % swing; the model runs included)
+BYTES_PER_SAMPLE = 150
 
 
 def diagnose(
@@ -107,6 +111,7 @@ def diagnose(
             raise ConfigError(
                 f"baseline_bins must be a whole number ≥ 1 (got {baseline_bins!r})", parameter="baseline_bins"
             )
+        check_size(recording)
         return _diagnose(
             recording,
             config,
@@ -115,6 +120,21 @@ def diagnose(
             tuple(baselines or ()),
             baseline_bins,
         )
+
+
+def check_size(recording) -> None:
+    """Refuse a record whose diagnosis would exceed the memory ceiling
+    (:func:`epicycle.config.limits.check_memory`), with the estimate: :data:`BYTES_PER_SAMPLE` a
+    sample and channel, and the longest span that fits."""
+    n = max((np.size(v) for v in recording.channels.values()), default=0)
+    channels = max(len(recording.channels), 1)
+    span = memory_limit() / (BYTES_PER_SAMPLE * channels * recording.fs)
+    check_memory(
+        BYTES_PER_SAMPLE * n * channels,
+        f"{recording.source}: diagnosing its {n:,} samples × {channels} channels",
+        f"diagnose a shorter span of it (up to about {span:.3g} s at {recording.fs:g} Hz)",
+        parameter="recording",
+    )
 
 
 def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(), bins=1) -> DiagnosisResult:
