@@ -9,7 +9,7 @@ from bad_input import refused
 from epicycle import ResourceError, load_preset
 from epicycle.diagnosis import diagnose
 from epicycle.io import Recording
-from epicycle.io.records import load_estimate
+from epicycle.io.files import load_estimate
 
 
 @pytest.fixture

@@ -169,6 +169,56 @@ def check_parquet_load(path: str | Path, instead: str) -> None:
     check_memory(16 * rows * columns, f"{path}: loading its {rows:,} rows × {columns} columns", advice)
 
 
+def load_estimate(path: str | Path, only: set[str] | None = None) -> tuple[float, str]:
+    r"""The memory a read of ``path`` (:func:`read_recording`, the columns ``only`` of a Parquet
+    file) takes, bytes, and what it loads, from the file's size and its first lines or its
+    metadata, without reading it: 16 B a value (the values and the table they come from) for CSV
+    and Parquet, five times the file for JSON (Python lists of floats), twice it for MAT and TDMS.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "r.csv"
+    >>> _ = path.write_text("time,motor_current\n" + "".join(f"{i / 1e4:.4f},1.25\n" for i in range(1000)))
+    >>> need, what = load_estimate(path)
+    >>> what, round(need / 1000)
+    ('about 1,000 rows × 2 columns', 32)
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    suffix = path.suffix.lower()
+    if suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            meta = pq.read_metadata(path)
+        except Exception:  # not Parquet: the reader says so
+            return 0.0, ""
+        names = pq.read_schema(path).names
+        cols = len([c for c in names if only is None or c in only])
+        return 16.0 * meta.num_rows * cols, f"{meta.num_rows:,} rows × {cols} columns"
+    if suffix in (".csv", ".txt"):
+        with open(path, "rb") as fh:
+            head = fh.read(1 << 16).splitlines()
+        lines = [ln for ln in head[:-1] if ln and not ln.startswith(b"#")] or head[:1]
+        if len(lines) < 2:
+            return 0.0, ""
+        cols = lines[0].count(b",") + 1
+        rows = round((size - len(lines[0]) - 1) / (sum(map(len, lines[1:])) / (len(lines) - 1) + 1))
+        return 16.0 * rows * cols, f"about {rows:,} rows × {cols} columns"
+    factor = 5.0 if suffix == ".json" else 2.0
+    return factor * size, f"its {size / 1e9:.3g} GB"
+
+
+def check_load(path: str | Path, only: set[str] | None, way_out: str) -> None:
+    """Refuse to read ``path`` (the columns ``only``) when :func:`load_estimate` exceeds the memory
+    ceiling, before reading it."""
+    from epicycle.config.limits import check_memory
+
+    need, what = load_estimate(path, only)
+    check_memory(need, f"{path}: loading {what}", way_out, parameter="path")
+
+
 def read_table_with_metadata(path: str | Path) -> tuple[dict[str, np.ndarray], str]:
     """Read a file written by :func:`~epicycle.io.write_table_with_metadata`: its float columns
     and metadata."""

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from epicycle.errors import DataError
+from epicycle.io.files import check_load
 
 
 def read_columns(path: str | Path, columns: list[str]) -> dict[str, np.ndarray]:
@@ -78,46 +79,6 @@ class Recording:
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.channels[name]
-
-
-def load_estimate(path: Path, only: set[str] | None = None) -> tuple[float, str]:
-    r"""The memory a read of ``path`` (:func:`read_recording`, the columns ``only`` of a Parquet
-    file) takes, bytes, and what it loads, from the file's size and its first lines or its
-    metadata, without reading it: 16 B a value (the values and the table they come from) for CSV
-    and Parquet, five times the file for JSON (Python lists of floats), twice it for MAT and TDMS.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> path = Path(tempfile.mkdtemp()) / "r.csv"
-    >>> _ = path.write_text("time,motor_current\n" + "".join(f"{i / 1e4:.4f},1.25\n" for i in range(1000)))
-    >>> need, what = load_estimate(path)
-    >>> what, round(need / 1000)
-    ('about 1,000 rows × 2 columns', 32)
-    """
-    size = path.stat().st_size
-    suffix = path.suffix.lower()
-    if suffix == ".parquet":
-        import pyarrow.parquet as pq
-
-        try:
-            meta = pq.read_metadata(path)
-        except Exception:  # not Parquet: the reader says so
-            return 0.0, ""
-        names = pq.read_schema(path).names
-        cols = len([c for c in names if only is None or c in only])
-        return 16.0 * meta.num_rows * cols, f"{meta.num_rows:,} rows × {cols} columns"
-    if suffix in (".csv", ".txt"):
-        with open(path, "rb") as fh:
-            head = fh.read(1 << 16).splitlines()
-        lines = [ln for ln in head[:-1] if ln and not ln.startswith(b"#")] or head[:1]
-        if len(lines) < 2:
-            return 0.0, ""
-        cols = lines[0].count(b",") + 1
-        rows = round((size - len(lines[0]) - 1) / (sum(map(len, lines[1:])) / (len(lines) - 1) + 1))
-        return 16.0 * rows * cols, f"about {rows:,} rows × {cols} columns"
-    factor = 5.0 if suffix == ".json" else 2.0
-    return factor * size, f"its {size / 1e9:.3g} GB"
 
 
 def _columns_from_file(path: Path, only: set[str] | None = None) -> dict[str, np.ndarray]:
@@ -444,10 +405,7 @@ def read_recording(
     extra = {time_column, angle_column, tacho_column, speed_column} - {None}
     only = {*channels, *extra} if channels else None
     if path.is_file():  # a folder: the reader says so
-        from epicycle.config.limits import check_memory
-
-        need, what = load_estimate(path, only)
-        check_memory(need, f"{path}: loading {what}", "split it into shorter records", parameter="path")
+        check_load(path, only, "split it into shorter records")
     cols = _columns_from_file(path, only)
     known = ("motor_current", "generator_current", "stator_current_a", "stator_current_b", "stator_current_c")
     wanted = channels or [c for c in (*known, "vibration") if c in cols]
