@@ -153,20 +153,10 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
 
 
 def check_parquet_load(path: str | Path, instead: str) -> None:
-    """Refuse to load a Parquet file whose columns would exceed the memory ceiling (the table and
-    its columns as arrays: twice its values); the advice reads it a row group at a time, then
-    ``instead``. A file that is not Parquet passes (its reader says what it is)."""
-    import pyarrow.parquet as pq
-
-    from epicycle.config.limits import check_memory
-
-    try:
-        meta = pq.read_metadata(path)
-    except Exception:  # not Parquet: the reader says so
-        return
-    rows, columns = meta.num_rows, meta.num_columns
+    """Refuse to load a result file whose columns would exceed the memory ceiling
+    (:func:`check_load`); the advice reads it a row group at a time, then ``instead``."""
     advice = f"read it a row group at a time (pyarrow.parquet.ParquetFile(path).iter_batches) {instead}"
-    check_memory(16 * rows * columns, f"{path}: loading its {rows:,} rows × {columns} columns", advice)
+    check_load(path, None, advice)
 
 
 def load_estimate(path: str | Path, only: set[str] | None = None) -> tuple[float, str]:
@@ -215,6 +205,8 @@ def check_load(path: str | Path, only: set[str] | None, way_out: str) -> None:
     ceiling, before reading it."""
     from epicycle.config.limits import check_memory
 
+    if not Path(path).is_file():  # missing, or a folder: the reader says so
+        return
     need, what = load_estimate(path, only)
     check_memory(need, f"{path}: loading {what}", way_out, parameter="path")
 

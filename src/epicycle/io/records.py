@@ -404,8 +404,7 @@ def read_recording(
         raise DataError(f"{path}: file not found")
     extra = {time_column, angle_column, tacho_column, speed_column} - {None}
     only = {*channels, *extra} if channels else None
-    if path.is_file():  # a folder: the reader says so
-        check_load(path, only, "split it into shorter records")
+    check_load(path, only, "split it into shorter records")
     cols = _columns_from_file(path, only)
     known = ("motor_current", "generator_current", "stator_current_a", "stator_current_b", "stator_current_c")
     wanted = channels or [c for c in (*known, "vibration") if c in cols]
