@@ -22,6 +22,7 @@ from epicycle.diagnosis.lines import (
 )
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.speed import estimate_carrier_hz
+from epicycle.diagnosis.stator_statistic import is_stator_analysis, planet_comb, stator_weights
 from epicycle.diagnosis.thresholds import null_thresholds, residual_density
 from epicycle.errors import DataError
 from epicycle.results import ReadOnly, to_plain
@@ -47,7 +48,8 @@ class LineAnalysis(ReadOnly):
     statistics : dict of str to float
         The detection statistic ``T_L`` per location: the family's noise-normalised lobe powers,
         summed over the lines and the channels (dimensionless; a sum of unit-mean terms under
-        "no defect").
+        "no defect"); for a stator record the planet's weighted by each line's expected SNR
+        (:mod:`epicycle.diagnosis.stator_statistic`).
     thresholds : dict of str to float
         Detection threshold of ``T_L`` per location (Monte Carlo, or as given to :func:`analyse`).
     own_statistics : dict of str to float
@@ -261,6 +263,9 @@ def analyse(
     n = next(iter(dec.values()))[0].size
     resolution = rate / n
     computed, ff = line_families(config, carrier_hz, rate, resolution, settings)
+    stator = is_stator_analysis(chans)  # a PMSG's stator record: the planet's whole comb, weighted
+    if stator:
+        computed["planet"] = planet_comb(computed, ff, min(f_max, 0.45 * rate), resolution)
     families = computed if families is None else {k: np.asarray(v, dtype=float) for k, v in families.items()}
     check_length(recording, config, carrier_hz)
     spectra = {k: psd(x, rate) for k, (x, _) in dec.items()}
@@ -270,15 +275,18 @@ def analyse(
         drop_carried_lines(baseline, spectra, families, ff, resolution, guard, f_max, rate)
         guard = guard_mask(f0, families, ff, resolution)
     masks = exclusive_lines(config, families, f_m, resolution)
+    weights = stator_weights(spectra, families, guard) if stator else {}
     stats = dict.fromkeys(LOCATIONS, 0.0)
     own = dict.fromkeys(LOCATIONS, 0.0)
     excess = dict.fromkeys(LOCATIONS, 0.0)
     table: dict[str, Any] = {}
-    for k, (x, _) in dec.items():
+    for c, (k, (x, _)) in enumerate(dec.items()):
         f, p = spectra[k]
         for loc in LOCATIONS:
             if families[loc].size:
                 line = line_statistics(f, p, families[loc], guard)
+                if loc in weights:
+                    line = line * weights[loc][c]
                 stats[loc] += float(np.sum(line))
                 own[loc] += float(np.sum(line[masks[loc]]))
                 excess[loc] += excess_power(f, p, families[loc], guard)
@@ -291,7 +299,7 @@ def analyse(
         if settings.null_noise == "record":
             densities = [residual_density(*spectra[k], guard) for k in dec]
         thresholds, own_thresholds = null_thresholds(
-            n, rate, families, ff, resolution, len(dec), settings, masks, densities, tones
+            n, rate, families, ff, resolution, len(dec), settings, masks, densities, tones, weights
         )
     else:
         own_thresholds = None

@@ -44,9 +44,12 @@ def null_statistics(
     families: dict[str, np.ndarray],
     guard: np.ndarray,
     masks: dict[str, np.ndarray],
+    weights: dict[str, np.ndarray] | None = None,
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Each location's statistic (whole family, and its lines in ``masks``) on noise records
-    ``noise`` of shape (records, channels, samples), summed over the channels as the record's are.
+    ``noise`` of shape (records, channels, samples), summed over the channels as the record's are;
+    a location in ``weights`` (shape (channels, lines): a stator record's planet,
+    :mod:`epicycle.diagnosis.stator_statistic`) sums its line statistics with those weights.
 
     Examples
     --------
@@ -63,6 +66,8 @@ def null_statistics(
     for loc in LOCATIONS:
         if families[loc].size:
             line = line_statistics(f, p, families[loc], guard)  # (records, channels, lines)
+            if weights and loc in weights:
+                line = line * weights[loc]
             whole[loc] = line.sum(axis=(1, 2))
             own[loc] = line[..., masks[loc]].sum(axis=(1, 2))
     return whole, own
@@ -79,6 +84,7 @@ def null_thresholds(
     masks: dict[str, np.ndarray],
     densities: Sequence[np.ndarray] | None = None,
     tones: tuple[np.ndarray, np.ndarray] | None = None,
+    weights: dict[str, np.ndarray] | None = None,
 ) -> tuple[dict[str, float], dict[str, float]]:
     """Each location's threshold: the (1 − α/3) quantile of its statistic under "no defect".
 
@@ -94,7 +100,9 @@ def null_thresholds(
     ``powers`` of shape (draws, channels, lines) in units of each line's lobe noise (a sinusoid,
     random phase, per line, of that power relative to the Monte Carlo noise:
     :func:`tone_scale`); each noise record takes one draw at random (a bootstrap over healthy
-    baselines, :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
+    baselines, :mod:`epicycle.diagnosis.baselines`). ``weights`` (per location, (channels, lines))
+    weight the line statistics of those locations as the record's were (:func:`null_statistics`).
+    The statistic normalises each line by its local noise
     floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py --noise``
     measures the false-alarm rate on pink, red and resonant noise).
     """
@@ -113,7 +121,7 @@ def null_thresholds(
             noise = np.stack([shaped_noise(rng, d, n_samples, fs, count) for d in densities], axis=1)
         if tones is not None and tones[0].size:
             noise += tone_records(rng, tones, t, count)
-        w, o = null_statistics(noise, fs, families, guard, masks)
+        w, o = null_statistics(noise, fs, families, guard, masks, weights)
         for loc in LOCATIONS:
             whole[loc].append(w[loc])
             own[loc].append(o[loc])
