@@ -12,7 +12,8 @@ included), over the whole band 0…fs/2. One noise draw per record and SNR; each
 prints the reference used and ``phase/ripple``, the dB by which the phase reference lies above the
 ripple reference for that record (a ripple SNR s is the noise of a phase SNR s + that). The
 carrier angle is the currents' electrical angle (no tacho), the model ``nrel-5mw-pmsg`` (the
-stage and the PMSG, rotor rigid on the carrier: none of the turbine).
+stage and the PMSG, rotor rigid on the carrier: none of the turbine). The planet's statistic on
+these records is the weighted comb of ``epicycle.diagnosis.stator_statistic``.
 
 Printed per wind speed and SNR: the defects found (detected) and located (the right gear), the
 false alarms among the healthy records, the records answered "not applicable" (refused: a

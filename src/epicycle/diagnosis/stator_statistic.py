@@ -9,8 +9,8 @@ above it the white noise of the phase currents *differentiated*, a floor rising 
 spall's impacts (one per planet-tooth cycle, ``f_p = f_m/Z_p``) put power on every multiple of
 ``f_p``; above the drivetrain mode the generator side responds to them as a free inertia, its speed
 ``∝ 1/f`` (measured on ``nrel-5mw-turbine``: a 20 µm planet spall's excess line power × order²
-within a factor 4 from order 23 to 80, docs/wind-turbine.md). So the signal-to-noise ratio of line
-``k·f_p`` is about ``c/(f_k²·D(f_k))``, ``D`` the record's noise density there: it peaks between the
+falls by a factor 3–6 from order 23 to order 79; docs/generator.md). So the signal-to-noise ratio
+of line ``k·f_p`` is about ``c/(f_k²·D(f_k))``, ``D`` the record's noise density there: it peaks between the
 turbulence and the rising floor (harmonics 8–13 of ``f_p``, carrier orders 26–43) — lines that the
 default family (harmonics 1–4 and the mesh sidebands ``l·f_m ± k·f_p``, |k| ≤ 3) leaves out. With
 the default family and equal weights the 20 µm spall read 0.46–0.90 of its threshold at 20 dB
@@ -31,9 +31,10 @@ statistics do not change.
 Why not the model's own line pattern (the healthy model plus an equivalent spall, run through the
 same pipeline): the diagnosis model of a turbine record (``nrel-5mw-pmsg``) carries the rotor rigid
 on the carrier, and its 12.41 Hz torsional mode puts the spall's power at carrier orders 59–63
-(16 m/s), 1e5 above the turbine's there, where the turbine record's lines stand at 0.1 of their
-noise (measured). Weights from that pattern would watch the two lines where the turbine shows
-nothing.
+(16 m/s; 2e5–6e5 × the turbine's line SNR there), where the turbine record's lines stand at
+0.12–0.14 of their noise (measured). Weights from that pattern watch those two lines: on the
+turbine's planet record at 16 m/s their deflection is 0.32 standard deviations of the null,
+against 4.6 for :func:`comb_weights`.
 """
 
 from __future__ import annotations
