@@ -269,31 +269,8 @@ def _spectra(recording, config, settings: DiagnosisSettings, f_line: float) -> t
             frame = dataclasses.replace(frame, max_order=top, samples_per_rev=spr)
             decimated = Recording(recording.source, rate, {k: y for k, (y, _) in low.items()}, angle)
             orders = frame.record(decimated)
-            spectra = [as_phase(k, *psd(x, orders.fs)) for k, x in orders.channels.items()]
-            return spectra, frame.carrier_hz, True
-    return [as_phase(k, *psd(y, rate)) for k, (y, rate) in low.items()], 1.0, False
-
-
-def as_phase(name: str, f: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The spectrum ``(f, p)`` of channel ``name`` as the mesh-line check reads it: a stator
-    record's :data:`~epicycle.diagnosis.stator.STATOR_SIGNAL` (a frequency, the derivative of the
-    currents' phase) as the spectrum of that phase, ``p/f²`` (DC left as it is), any other channel
-    as it is. The phase currents' white noise is white in their phase and rises as ``f²`` in its
-    derivative; the strongest bin between 0.25 and 2.5 × the mesh line of the frequency's spectrum
-    was then the noise's at the band's top, not a line (8 m/s turbine records at 20 dB below the
-    ripple refused for it, their mesh line 10–15 dB over the noise around it; docs/generator.md).
-
-    Examples
-    --------
-    >>> f = np.arange(5.0)
-    >>> as_phase(STATOR_SIGNAL, f, 3.0 * f**2)[1].tolist()
-    [0.0, 3.0, 3.0, 3.0, 3.0]
-    >>> as_phase("generator_current", f, f)[1].tolist()
-    [0.0, 1.0, 2.0, 3.0, 4.0]
-    """
-    if name != STATOR_SIGNAL:
-        return f, p
-    return f, np.where(f > 0, p / np.maximum(np.square(f), 1e-300), p)
+            return [psd(x, orders.fs) for x in orders.channels.values()], frame.carrier_hz, True
+    return [psd(y, rate) for y, rate in low.values()], 1.0, False
 
 
 def _line_peaks(
