@@ -6,7 +6,7 @@
   within the binomial's 99.9 % bounds; with the equal-weight null's threshold the same statistic
   alarms far above it (the test can fail).
 * A record whose planet comb has the shape a spall gives a turbine's stator record (line amplitude
-  ∝ 1/order, docs/wind-turbine.md) at the level measured there at 20 dB is detected and located by
+  ∝ 1/order, docs/generator.md) at the level measured there at 20 dB is detected and located by
   the stator statistic, and not by the default family's equal-weight statistic, which a record
   under a DC current's channel name still gets (the DC path is unchanged).
 
@@ -25,7 +25,7 @@ from epicycle.diagnosis import DiagnosisSettings
 from epicycle.diagnosis.analysis import analyse
 from epicycle.diagnosis.lines import guard_mask, line_families, line_statistics
 from epicycle.diagnosis.stator import STATOR_SIGNAL
-from epicycle.diagnosis.stator_statistic import planet_comb, stator_weights
+from epicycle.diagnosis.stator_statistic import planet_comb, stator_weights, weighted_statistics
 from epicycle.diagnosis.thresholds import null_thresholds
 from epicycle.io import Recording
 from epicycle.signal import psd
@@ -67,15 +67,27 @@ def test_weighted_null_holds_its_rate(config):
     for x in stator_noise(rng, trials):
         spectra = {STATOR_SIGNAL: psd(x, SPR)}
         weights = stator_weights(spectra, families, guard)
-        line = line_statistics(*spectra[STATOR_SIGNAL], families["planet"], guard)
-        stat = float(np.sum(weights["planet"][0] * line))
-        own, _ = null_thresholds(N, SPR, families, ff, resolution, 1, settings, masks, weights=weights)
+        line = weighted_statistics(*spectra[STATOR_SIGNAL], families["planet"], guard, weights["planet"][0])
+        own, _ = null_thresholds(
+            N,
+            SPR,
+            families,
+            ff,
+            resolution,
+            1,
+            settings,
+            masks,
+            weights=weights,
+            weighted=weighted_statistics,
+        )
+        stat = float(np.sum(line))
         weighted_alarms += stat > own["planet"]
         equal_alarms += stat > equal["planet"]
     rate = settings.false_alarm_rate / 3
     low, high = binom.ppf(0.0005, trials, rate), binom.ppf(0.9995, trials, rate)
-    assert low <= weighted_alarms <= high, (weighted_alarms, low, high)  # measured 6 of 150 (4.5 expected)
-    assert equal_alarms > high, (equal_alarms, high)  # measured 18 (over 13): the weights' spread
+    # measured 9 of 150 (4.5 expected); in 600 trials 18 (18 expected)
+    assert low <= weighted_alarms <= high, (weighted_alarms, low, high)
+    assert equal_alarms > high, (equal_alarms, high)  # measured 26 (over 13): the weights' spread
 
 
 def comb_record(config, name: str, seed: int = 5, snr: float = 2.0) -> Recording:
@@ -98,7 +110,7 @@ def test_comb_found_and_located_by_the_stator_statistic_only(config, seed):
     dc = analyse(comb_record(config, "generator_current", seed), config, settings, 1.0, indicators=False)
     ratio = {loc: stator.statistics[loc] / stator.thresholds[loc] for loc in stator.statistics}
     own = {loc: stator.own_statistics[loc] / stator.own_thresholds[loc] for loc in stator.statistics}
-    assert ratio["planet"] > 1.1, ratio  # measured 1.18 (seed 5), 1.80 (seed 8)
+    assert ratio["planet"] > 1.3, ratio  # measured 1.67 (seed 5), 2.85 (seed 8)
     assert max(own, key=own.get) == "planet", own
     assert dc.statistics["planet"] < 0.95 * dc.thresholds["planet"]  # measured 0.85, 0.80
     # the DC path is the default family's equal-weight sum, and the stator path changes only the planet's

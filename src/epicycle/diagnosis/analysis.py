@@ -22,7 +22,12 @@ from epicycle.diagnosis.lines import (
 )
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.speed import estimate_carrier_hz
-from epicycle.diagnosis.stator_statistic import is_stator_analysis, planet_comb, stator_weights
+from epicycle.diagnosis.stator_statistic import (
+    is_stator_analysis,
+    planet_comb,
+    stator_weights,
+    weighted_statistics,
+)
 from epicycle.diagnosis.thresholds import null_thresholds, residual_density
 from epicycle.errors import DataError
 from epicycle.results import ReadOnly, to_plain
@@ -284,9 +289,10 @@ def analyse(
         f, p = spectra[k]
         for loc in LOCATIONS:
             if families[loc].size:
-                line = line_statistics(f, p, families[loc], guard)
-                if loc in weights:
-                    line = line * weights[loc][c]
+                if loc in weights:  # a stator record's planet: the weighted matched lobes
+                    line = weighted_statistics(f, p, families[loc], guard, weights[loc][c])
+                else:
+                    line = line_statistics(f, p, families[loc], guard)
                 stats[loc] += float(np.sum(line))
                 own[loc] += float(np.sum(line[masks[loc]]))
                 excess[loc] += excess_power(f, p, families[loc], guard)
@@ -298,8 +304,9 @@ def analyse(
         densities = None
         if settings.null_noise == "record":
             densities = [residual_density(*spectra[k], guard) for k in dec]
+        weighted = {"weights": weights, "weighted": weighted_statistics}  # a stator record's planet
         thresholds, own_thresholds = null_thresholds(
-            n, rate, families, ff, resolution, len(dec), settings, masks, densities, tones, weights
+            n, rate, families, ff, resolution, len(dec), settings, masks, densities, tones, **weighted
         )
     else:
         own_thresholds = None

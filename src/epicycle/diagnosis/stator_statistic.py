@@ -19,14 +19,18 @@ the default family and equal weights the 20 µm spall read 0.46–0.90 of its th
 Here, for a stator record only (:func:`is_stator_analysis`), the planet's family is its whole comb
 in the analysis band (:func:`planet_comb`; the mesh harmonics and lines within 2.5 bins of another
 location's line or of a mesh harmonic left out, as for every family), and its statistic is the
-locally optimal one for weak lines of known relative strength: ``Σ w_k·T_k`` with ``T_k`` each
-line's noise-normalised lobe power (:func:`epicycle.diagnosis.lines.line_statistics`) and
-``w_k ∝`` its expected SNR (:func:`comb_weights`), normalised to a mean of 1 so that under "no
-defect" the statistic still averages the number of lines. The Monte Carlo null applies the *same*
-weights to the noise records' line statistics (:func:`epicycle.diagnosis.thresholds.null_thresholds`,
-``weights``): the weights are fixed numbers of the record, so the threshold is that of the
-weighted sum. The sun and the ring keep the equal-weight statistic, and a DC record's families and
-statistics do not change.
+locally optimal one for weak lines of known relative strength, across the lines and within each
+line's lobe: ``Σ w_k·T_k`` with ``T_k`` each line's bins weighted by the window's response to a
+line at its exact order, over the local floor (:func:`matched_statistics`; 1 on average on noise,
+as the equal-weight lobe's :func:`epicycle.diagnosis.lines.line_statistics`), and ``w_k ∝`` its
+expected SNR (:func:`comb_weights`), normalised to a mean of 1 so that under "no defect" the
+statistic still averages the number of lines. The Monte Carlo null builds the *same* terms
+(:func:`weighted_statistics`) on its noise records with the record's weights
+(:func:`epicycle.diagnosis.thresholds.null_thresholds`, ``weights`` and ``weighted``): the weights
+are fixed numbers of the record, so the threshold is that of the weighted sum; its quantile is
+the Pearson type III law's (:func:`epicycle.diagnosis.thresholds.skewed_quantile`: a sum with a
+few large weights is more skewed than a gamma law). The sun and the ring keep the equal-weight
+statistic, and a DC record's families, statistics and thresholds do not change.
 
 Why not the model's own line pattern (the healthy model plus an equivalent spall, run through the
 same pipeline): the diagnosis model of a turbine record (``nrel-5mw-pmsg``) carries the rotor rigid
@@ -41,7 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from epicycle.diagnosis.lines import line_bins
+from epicycle.diagnosis.lines import line_bins, noise_floors
 from epicycle.diagnosis.stator import STATOR_SIGNAL
 from epicycle.diagnosis.thresholds import residual_density
 
@@ -121,3 +125,54 @@ def stator_weights(
             w = np.stack([comb_weights(f, p, lines, guard) for f, p in spectra.values()])
             out[loc] = w / w.mean()
     return out
+
+
+def lobe_kernel(f: np.ndarray, lines: np.ndarray) -> np.ndarray:
+    """The periodic Hann window's power response to a line at each of ``lines`` (exact
+    frequencies) on the ±2 bins about its nearest bin, shape (lines, 5): ``(sinc(u)/(1 − u²))²``
+    at ``u`` bins from the line (1 at the line, 1/4 one bin away).
+
+    Examples
+    --------
+    >>> lobe_kernel(np.arange(100.0), np.array([40.0, 40.5])).round(3).tolist()
+    [[0.0, 0.25, 1.0, 0.25, 0.0], [0.001, 0.029, 0.721, 0.721, 0.029]]
+    """
+    idx = line_bins(f, lines)
+    u = np.arange(-2, 3)[None, :] - (np.asarray(lines, dtype=float) / (f[1] - f[0]) - idx)[:, None]
+    at_one = np.abs(np.abs(u) - 1) < 1e-9
+    amp = np.where(at_one, 0.5, np.sinc(u) / np.where(at_one, 1.0, 1 - u**2))
+    return amp**2
+
+
+def matched_statistics(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
+    """Each line's statistic with its ±2 bins weighted by the window's response to it
+    (:func:`lobe_kernel`): ``Σ_b h_b·p_b / (floor·Σ_b h_b)``, 1 on average on noise as
+    :func:`epicycle.diagnosis.lines.line_statistics`' lobe power over its noise is, the floor the
+    same local mean PSD (:func:`~epicycle.diagnosis.lines.noise_floors`). The equal-weight lobe
+    counts the noise of 5 bins for the power of about 2 (a line between two bins) or 1.5 (on a
+    bin); weighted by the response, a weak line stands 1.7–1.9 times as many standard deviations
+    above the noise (measured on white noise). ``p`` may hold several spectra along its leading
+    axes.
+
+    Examples
+    --------
+    >>> f = np.arange(2001) * 0.5
+    >>> p = np.random.default_rng(0).exponential(size=(2000, f.size))       # periodograms of noise
+    >>> t = matched_statistics(f, p, np.array([200.0, 300.25]), np.zeros(f.size, bool))
+    >>> t.mean(axis=0).round(1).tolist()
+    [1.0, 1.0]
+    """
+    h = lobe_kernel(f, lines)
+    bins = line_bins(f, lines)[:, None] + np.arange(-2, 3)[None, :]
+    num = np.sum(np.asarray(p)[..., bins] * h, axis=-1)
+    floor = noise_floors(f, p, lines, guard)
+    return num / (np.maximum(floor, 1e-300) * h.sum(axis=1))
+
+
+def weighted_statistics(
+    f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray, weights: np.ndarray
+) -> np.ndarray:
+    """The weighted location's line terms ``w_k·T_k`` (:func:`matched_statistics`; ``weights``
+    broadcast against its trailing axes): what the record's statistic and its Monte Carlo null
+    sum (:func:`epicycle.diagnosis.thresholds.null_statistics`)."""
+    return matched_statistics(f, p, lines, guard) * weights
