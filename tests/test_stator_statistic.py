@@ -9,8 +9,11 @@
   ∝ 1/order, docs/generator.md) at the level measured there at 20 dB is detected and located by
   the stator statistic, and not by the default family's equal-weight statistic, which a record
   under a DC current's channel name still gets (the DC path is unchanged).
+* The refusal's mesh-line check reads a stator record's Park frequency over its running median,
+  so that the phase noise's f² rise is not taken for the strongest line
+  (``applicability.as_line_spectrum``).
 
-Records are synthetic, in the carrier-angle domain (12 carrier revolutions at 560 samples per
+Records are synthetic; the first two in the carrier-angle domain (12 carrier revolutions at 560 samples per
 revolution, the resolution of a 60 s record at 16 m/s), on ``nrel-5mw-pmsg``'s gear set.
 """
 
@@ -122,3 +125,39 @@ def test_comb_found_and_located_by_the_stator_statistic_only(config, seed):
     for loc in ("sun", "ring"):
         assert np.array_equal(stator.families[loc], dc.families[loc])
     assert stator.families["planet"].size > 2 * families["planet"].size
+
+
+def stator_mesh_record(amplitude: float, seed: int) -> Recording:
+    """60 s of phase currents at 200 Hz, carrier at 0.151 Hz (8 m/s), a phase modulation of
+    ``amplitude`` rad at the mesh line the model expects (3 f_mesh, 25.4 Hz), white noise 20 dB
+    below a 0.2 % ripple of i_q (``stator_current_noise``), as the diagnosis receives it."""
+    from epicycle.diagnosis.stator import STATOR_PHASES, electrical_turns_per_carrier_turn, stator_record
+    from epicycle.diagnosis.stator_noise import stator_current_noise
+
+    pmsg = load_preset("nrel-5mw-pmsg")
+    fs, f_c = 200.0, 0.151
+    t = np.arange(int(60 * fs)) / fs
+    theta_c = 2 * np.pi * f_c * t
+    theta_e = electrical_turns_per_carrier_turn(pmsg) * theta_c + amplitude * np.sin(3 * 56 * theta_c)
+    iq = 1000.0 * (1 + 0.002 * np.sin(2 * np.pi * 3.0 * t))
+    phases = {k: iq * np.cos(theta_e - n * 2 * np.pi / 3) for n, k in enumerate(STATOR_PHASES)}
+    noisy = stator_current_noise(phases, fs, 20.0, np.random.default_rng(seed), pmsg)
+    return stator_record(Recording("mesh", fs, noisy), pmsg)
+
+
+def test_mesh_line_check_reads_a_stator_record_by_prominence(config, monkeypatch):
+    """The refusal's mesh-line check (``applicability.mesh_line_misfit``) reads the Park frequency
+    over its running median (``as_line_spectrum``): a mesh line 10–15 dB over the noise around it
+    is then the strongest line of 0.25–2.5 × its order, and passes; read as it is, the phase
+    noise's f² rise put the strongest bin at the band's top and the record was refused (as 8 m/s
+    turbine records at 20 dB below the ripple were). Noise alone is still refused."""
+    from epicycle.diagnosis import applicability
+
+    settings = DiagnosisSettings()
+    records = [stator_mesh_record(1e-5, seed) for seed in (0, 1)]
+    assert [applicability.mesh_line_misfit(r, config, 0.151, settings) for r in records] == [None, None]
+    noise = applicability.mesh_line_misfit(stator_mesh_record(0.0, 0), config, 0.151, settings)
+    assert noise is not None and "not found" in noise
+    monkeypatch.setattr(applicability, "as_line_spectrum", lambda name, f, p: (f, p))  # as it is
+    for r in records:
+        assert "not found" in applicability.mesh_line_misfit(r, config, 0.151, settings)

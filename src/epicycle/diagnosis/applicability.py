@@ -87,6 +87,7 @@ LINE_PROMINENCE_DB = 15.0  # a line: its peak ≥ 15 dB over the median spectrum
 STRONGEST_LINE_DB = 10.0  # ... or, placed by a carrier angle, ≥ 10 dB and the strongest of 0.25–2.5 ×
 SMEARED_LINE_DB = 6.0  # ... or, without an angle, the ±25 % band's power ≥ 6 dB over each side's
 SEARCH_BAND = 0.20  # the speed estimate's search band about the nominal mesh line
+LOCAL_MEDIAN_BINS = 401  # the mesh-line check reads a stator record over its running median (bins)
 LEVEL_FACTOR = 3.0  # mean current within ×1/3 … ×3 of the operating point's
 #: Ends the reason when no line at all stands out of the spectrum around the expected mesh line.
 HIDDEN_BY_NOISE = "the record's noise may hide the gears"
@@ -269,8 +270,40 @@ def _spectra(recording, config, settings: DiagnosisSettings, f_line: float) -> t
             frame = dataclasses.replace(frame, max_order=top, samples_per_rev=spr)
             decimated = Recording(recording.source, rate, {k: y for k, (y, _) in low.items()}, angle)
             orders = frame.record(decimated)
-            return [psd(x, orders.fs) for x in orders.channels.values()], frame.carrier_hz, True
-    return [psd(y, rate) for y, rate in low.values()], 1.0, False
+            spectra = [as_line_spectrum(k, *psd(x, orders.fs)) for k, x in orders.channels.items()]
+            return spectra, frame.carrier_hz, True
+    return [as_line_spectrum(k, *psd(y, rate)) for k, (y, rate) in low.items()], 1.0, False
+
+
+def as_line_spectrum(name: str, f: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The spectrum ``(f, p)`` of channel ``name`` as the mesh-line check reads it: a stator
+    record's :data:`~epicycle.diagnosis.stator.STATOR_SIGNAL` over its running median
+    (``LOCAL_MEDIAN_BINS``, scipy.ndimage), any other channel as it is.
+
+    The Park frequency is the derivative of the currents' phase: their white noise rises in it as
+    ``f²``, and the strongest bin between 0.25 and 2.5 × the mesh line was the noise's at the top
+    of that band, not a line (8 m/s turbine records at 20 dB below the ripple were refused so,
+    their mesh line 10–15 dB over the noise around it: 3 of 12 healthy records). Read as the phase
+    (``p/f²``) the noise is white, but the gears' low-order lines grow by the same ``1/f²`` and a
+    20 µm sun spall's 5th harmonic became the strongest line (docs/generator.md). Over its running
+    median, every line stands by its prominence over the spectrum around it, whatever the slope.
+
+    Examples
+    --------
+    >>> f = np.arange(2000.0)
+    >>> p = 1e-6 * (1 + f) ** 2                      # a floor rising as f², a line 10× it at bin 500
+    >>> p[500] *= 10.0
+    >>> _, q = as_line_spectrum(STATOR_SIGNAL, f, p)
+    >>> int(np.argmax(q)), round(float(q[500]), 1)   # the line, by its prominence
+    (500, 10.0)
+    >>> int(np.argmax(as_line_spectrum("generator_current", f, p)[1]))  # any other channel: as it is
+    1999
+    """
+    if name != STATOR_SIGNAL:
+        return f, p
+    from scipy.ndimage import median_filter
+
+    return f, p / np.maximum(median_filter(p, size=LOCAL_MEDIAN_BINS, mode="nearest"), 1e-300)
 
 
 def _line_peaks(
