@@ -28,7 +28,12 @@ from epicycle.diagnosis import DiagnosisSettings
 from epicycle.diagnosis.analysis import analyse
 from epicycle.diagnosis.lines import guard_mask, line_families, line_statistics
 from epicycle.diagnosis.stator import STATOR_SIGNAL
-from epicycle.diagnosis.stator_statistic import planet_comb, stator_weights, weighted_statistics
+from epicycle.diagnosis.stator_statistic import (
+    planet_comb,
+    stator_weights,
+    weighted_null_thresholds,
+    weighted_statistics,
+)
 from epicycle.diagnosis.thresholds import null_thresholds
 from epicycle.io import Recording
 from epicycle.signal import psd
@@ -71,18 +76,7 @@ def test_weighted_null_holds_its_rate(config):
         spectra = {STATOR_SIGNAL: psd(x, SPR)}
         weights = stator_weights(spectra, families, guard)
         line = weighted_statistics(*spectra[STATOR_SIGNAL], families["planet"], guard, weights["planet"][0])
-        own, _ = null_thresholds(
-            N,
-            SPR,
-            families,
-            ff,
-            resolution,
-            1,
-            settings,
-            masks,
-            weights=weights,
-            weighted=weighted_statistics,
-        )
+        own, _ = weighted_null_thresholds(N, SPR, families, ff, resolution, settings, masks, weights)
         stat = float(np.sum(line))
         weighted_alarms += stat > own["planet"]
         equal_alarms += stat > equal["planet"]

@@ -26,6 +26,7 @@ from epicycle.diagnosis.stator_statistic import (
     is_stator_analysis,
     planet_comb,
     stator_weights,
+    weighted_null_thresholds,
     weighted_statistics,
 )
 from epicycle.diagnosis.thresholds import null_thresholds, residual_density
@@ -304,10 +305,14 @@ def analyse(
         densities = None
         if settings.null_noise == "record":
             densities = [residual_density(*spectra[k], guard) for k in dec]
-        weighted = {"weights": weights, "weighted": weighted_statistics}  # a stator record's planet
         thresholds, own_thresholds = null_thresholds(
-            n, rate, families, ff, resolution, len(dec), settings, masks, densities, tones, **weighted
+            n, rate, families, ff, resolution, len(dec), settings, masks, densities, tones
         )
+        if weights:  # a stator record's planet: the null of its weighted statistic
+            w_whole, w_own = weighted_null_thresholds(
+                n, rate, families, ff, resolution, settings, masks, weights, densities, tones
+            )
+            thresholds, own_thresholds = {**thresholds, **w_whole}, {**own_thresholds, **w_own}
     else:
         own_thresholds = None
     return LineAnalysis(

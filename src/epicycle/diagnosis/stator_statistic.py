@@ -25,12 +25,14 @@ line at its exact order, over the local floor (:func:`matched_statistics`; 1 on 
 as the equal-weight lobe's :func:`epicycle.diagnosis.lines.line_statistics`), and ``w_k ∝`` its
 expected SNR (:func:`comb_weights`), normalised to a mean of 1 so that under "no defect" the
 statistic still averages the number of lines. The Monte Carlo null builds the *same* terms
-(:func:`weighted_statistics`) on its noise records with the record's weights
-(:func:`epicycle.diagnosis.thresholds.null_thresholds`, ``weights`` and ``weighted``): the weights
-are fixed numbers of the record, so the threshold is that of the weighted sum; its quantile is
-the Pearson type III law's (:func:`epicycle.diagnosis.thresholds.skewed_quantile`: a sum with a
-few large weights is more skewed than a gamma law). The sun and the ring keep the equal-weight
-statistic, and a DC record's families, statistics and thresholds do not change.
+(:func:`weighted_statistics`) with the record's weights on noise records drawn as
+:func:`epicycle.diagnosis.thresholds.null_thresholds` draws them (white, or the record's own, with
+the carried lines; :func:`weighted_null_thresholds`): the weights are fixed numbers of the
+record, so the threshold is that of the weighted sum; its quantile is the Pearson type III law's
+(:func:`skewed_quantile`: a sum with a few large weights is more skewed than a gamma law). The
+sun and the ring keep the equal-weight statistic and :func:`~epicycle.diagnosis.thresholds.null_thresholds`'
+thresholds, and a DC record's families, statistics and thresholds do not change (this module's
+statistic, null and thresholds are taken only for the stator signal).
 
 Why not the model's own line pattern (the healthy model plus an equivalent spall, run through the
 same pipeline): the diagnosis model of a turbine record (``nrel-5mw-pmsg``) carries the rotor rigid
@@ -43,11 +45,16 @@ against 4.6 for :func:`comb_weights`.
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
-from epicycle.diagnosis.lines import line_bins, noise_floors
+from epicycle.diagnosis.lines import LOCATIONS, guard_mask, line_bins, noise_floors
+from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.stator import STATOR_SIGNAL
-from epicycle.diagnosis.thresholds import residual_density
+from epicycle.diagnosis.thresholds import BATCH, residual_density, shaped_noise, tone_records, tone_scale
+from epicycle.signal import psd
 
 WEIGHTED = ("planet",)  # the locations whose stator statistic is weighted
 GUARD_BINS = 2.5  # comb lines this close (bins) to another location's line or a mesh harmonic: left out
@@ -176,3 +183,81 @@ def weighted_statistics(
     broadcast against its trailing axes): what the record's statistic and its Monte Carlo null
     sum (:func:`epicycle.diagnosis.thresholds.null_statistics`)."""
     return matched_statistics(f, p, lines, guard) * weights
+
+
+def skewed_quantile(values: np.ndarray, q: float) -> float:
+    """The ``q`` quantile of the Pearson type III (shifted gamma) distribution with the mean,
+    variance and skewness of ``values``, the skewness at least a gamma's of that mean and variance
+    (``2/√shape``); infinite when the values do not vary.
+
+    A weighted sum of line statistics, few of its weights large, is more skewed than the gamma
+    law of its mean and variance (measured on a stator record's planet comb, 41 lines: skewness
+    0.75 against the gamma's 0.50), and the gamma's quantiles from 100 null records were exceeded
+    by 0.65 % of fresh ones at a designed 0.33 % (this quantile: 0.48 %; from 200 records 0.58 and
+    0.42 %).
+
+    Examples
+    --------
+    >>> from epicycle.diagnosis.thresholds import gamma_quantile
+    >>> x = np.random.default_rng(0).exponential(size=20000)        # a gamma law: the same quantile
+    >>> round(skewed_quantile(x, 0.5), 2), round(gamma_quantile(x, 0.5), 2)
+    (0.69, 0.69)
+    >>> y = x[:10000] + 3.0 * x[10000:] ** 2                        # more skewed than its gamma
+    >>> skewed_quantile(y, 0.997) > gamma_quantile(y, 0.997)
+    True
+    """
+    from scipy.stats import pearson3, skew
+
+    if values.var() <= 0:
+        return math.inf
+    floor = 2.0 / math.sqrt(values.mean() ** 2 / values.var()) if values.mean() > 0 else 0.0
+    shape = max(float(skew(values)), floor)
+    return float(pearson3.ppf(q, shape, loc=values.mean(), scale=values.std(ddof=1)))
+
+
+def weighted_null_thresholds(
+    n_samples: int,
+    fs: float,
+    families: dict[str, np.ndarray],
+    ff: dict[str, Any],
+    resolution: float,
+    settings: DiagnosisSettings,
+    masks: dict[str, np.ndarray],
+    weights: dict[str, np.ndarray],
+    densities=None,
+    tones: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[dict[str, float], dict[str, float]]:
+    """The thresholds of the locations in ``weights`` (whole family, and its lines in ``masks``):
+    the (1 − α/3) quantile (:func:`skewed_quantile`) of their weighted statistics
+    (:func:`weighted_statistics`, the record's ``weights`` of shape (channels, lines)) on
+    ``settings.realizations`` noise records of ``n_samples`` at ``fs``, drawn as
+    :func:`epicycle.diagnosis.thresholds.null_thresholds` draws them: white, or of the channels'
+    ``densities``, with the carried lines ``tones`` added.
+    """
+    n_channels = next(iter(weights.values())).shape[0]
+    rng = np.random.default_rng(settings.seed)
+    guard = guard_mask(np.fft.rfftfreq(n_samples, 1 / fs), families, ff, resolution)
+    whole: dict[str, list[np.ndarray]] = {loc: [] for loc in weights}
+    own: dict[str, list[np.ndarray]] = {loc: [] for loc in weights}
+    t = np.arange(n_samples) / fs
+    carried = tones is not None and tones[0].size > 0
+    if carried:  # to the Monte Carlo noise's units
+        tones = (tones[0], np.asarray(tones[1]) * tone_scale(tones[0], n_samples, fs, n_channels, densities))
+    for start in range(0, settings.realizations, BATCH):
+        count = min(BATCH, settings.realizations - start)
+        if densities is None:
+            noise = rng.normal(size=(count, n_channels, n_samples))
+        else:
+            noise = np.stack([shaped_noise(rng, d, n_samples, fs, count) for d in densities], axis=1)
+        if carried:
+            noise += tone_records(rng, tones, t, count)
+        f, p = psd(noise, fs)
+        for loc, w in weights.items():
+            line = weighted_statistics(f, p, families[loc], guard, w)  # (records, channels, lines)
+            whole[loc].append(line.sum(axis=(1, 2)))
+            own[loc].append(line[..., masks[loc]].sum(axis=(1, 2)))
+    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
+    return (
+        {loc: skewed_quantile(np.concatenate(v), q) for loc, v in whole.items()},
+        {loc: skewed_quantile(np.concatenate(v), q) for loc, v in own.items()},
+    )

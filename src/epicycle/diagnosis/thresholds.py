@@ -4,7 +4,7 @@ record's own residual spectrum), optionally with the lines a healthy machine car
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -38,49 +38,15 @@ def gamma_quantile(values: np.ndarray, q: float) -> float:
     return float(gamma.ppf(q, values.mean() ** 2 / values.var(), scale=values.var() / values.mean()))
 
 
-def skewed_quantile(values: np.ndarray, q: float) -> float:
-    """The ``q`` quantile of the Pearson type III (shifted gamma) distribution with the mean,
-    variance and skewness of ``values``, the skewness at least a gamma's of that mean and variance
-    (``2/√shape``); infinite when the values do not vary.
-
-    A weighted sum of line statistics, few of its weights large, is more skewed than the gamma
-    law of its mean and variance (measured on a stator record's planet comb, 41 lines,
-    ``epicycle.diagnosis.stator_statistic``: skewness 0.75 against the gamma's 0.50), and the
-    gamma's quantiles from 100 null records were exceeded by 0.65 % of fresh ones at a designed
-    0.33 % (this quantile: 0.48 %; from 200 records 0.58 and 0.42 %).
-
-    Examples
-    --------
-    >>> x = np.random.default_rng(0).exponential(size=20000)        # a gamma law: the same quantile
-    >>> round(skewed_quantile(x, 0.5), 2), round(gamma_quantile(x, 0.5), 2)
-    (0.69, 0.69)
-    >>> y = x[:10000] + 3.0 * x[10000:] ** 2                        # more skewed than its gamma
-    >>> skewed_quantile(y, 0.997) > gamma_quantile(y, 0.997)
-    True
-    """
-    from scipy.stats import pearson3, skew
-
-    if values.var() <= 0:
-        return math.inf
-    floor = 2.0 / math.sqrt(values.mean() ** 2 / values.var()) if values.mean() > 0 else 0.0
-    shape = max(float(skew(values)), floor)
-    return float(pearson3.ppf(q, shape, loc=values.mean(), scale=values.std(ddof=1)))
-
-
 def null_statistics(
     noise: np.ndarray,
     fs: float,
     families: dict[str, np.ndarray],
     guard: np.ndarray,
     masks: dict[str, np.ndarray],
-    weights: dict[str, np.ndarray] | None = None,
-    weighted: Callable | None = None,
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Each location's statistic (whole family, and its lines in ``masks``) on noise records
-    ``noise`` of shape (records, channels, samples), summed over the channels as the record's are;
-    a location in ``weights`` (shape (channels, lines): a stator record's planet,
-    :mod:`epicycle.diagnosis.stator_statistic`) sums the terms ``weighted(f, p, lines, guard,
-    weights)`` instead of its line statistics.
+    ``noise`` of shape (records, channels, samples), summed over the channels as the record's are.
 
     Examples
     --------
@@ -96,10 +62,7 @@ def null_statistics(
     own = {loc: np.zeros(noise.shape[0]) for loc in LOCATIONS}
     for loc in LOCATIONS:
         if families[loc].size:
-            if weights and loc in weights and weighted is not None:
-                line = weighted(f, p, families[loc], guard, weights[loc])
-            else:
-                line = line_statistics(f, p, families[loc], guard)  # (records, channels, lines)
+            line = line_statistics(f, p, families[loc], guard)  # (records, channels, lines)
             whole[loc] = line.sum(axis=(1, 2))
             own[loc] = line[..., masks[loc]].sum(axis=(1, 2))
     return whole, own
@@ -116,8 +79,6 @@ def null_thresholds(
     masks: dict[str, np.ndarray],
     densities: Sequence[np.ndarray] | None = None,
     tones: tuple[np.ndarray, np.ndarray] | None = None,
-    weights: dict[str, np.ndarray] | None = None,
-    weighted: Callable | None = None,
 ) -> tuple[dict[str, float], dict[str, float]]:
     """Each location's threshold: the (1 − α/3) quantile of its statistic under "no defect".
 
@@ -133,11 +94,7 @@ def null_thresholds(
     ``powers`` of shape (draws, channels, lines) in units of each line's lobe noise (a sinusoid,
     random phase, per line, of that power relative to the Monte Carlo noise:
     :func:`tone_scale`); each noise record takes one draw at random (a bootstrap over healthy
-    baselines, :mod:`epicycle.diagnosis.baselines`). ``weights`` (per location, (channels, lines))
-    and ``weighted`` (the line terms of those locations) build their statistics as the record's
-    were (:func:`null_statistics`), their quantile from the Pearson type III law
-    (:func:`skewed_quantile`) instead of the gamma.
-    The statistic normalises each line by its local noise
+    baselines, :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
     floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py --noise``
     measures the false-alarm rate on pink, red and resonant noise).
     """
@@ -156,15 +113,14 @@ def null_thresholds(
             noise = np.stack([shaped_noise(rng, d, n_samples, fs, count) for d in densities], axis=1)
         if tones is not None and tones[0].size:
             noise += tone_records(rng, tones, t, count)
-        w, o = null_statistics(noise, fs, families, guard, masks, weights, weighted)
+        w, o = null_statistics(noise, fs, families, guard, masks)
         for loc in LOCATIONS:
             whole[loc].append(w[loc])
             own[loc].append(o[loc])
     q = 1 - settings.false_alarm_rate / len(LOCATIONS)
-    fit = {loc: skewed_quantile if weights and loc in weights else gamma_quantile for loc in LOCATIONS}
     return (
-        {loc: fit[loc](np.concatenate(whole[loc]), q) for loc in LOCATIONS},
-        {loc: fit[loc](np.concatenate(own[loc]), q) for loc in LOCATIONS},
+        {loc: gamma_quantile(np.concatenate(whole[loc]), q) for loc in LOCATIONS},
+        {loc: gamma_quantile(np.concatenate(own[loc]), q) for loc in LOCATIONS},
     )
 
 
