@@ -22,6 +22,13 @@ from epicycle.diagnosis.lines import (
 )
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.speed import estimate_carrier_hz
+from epicycle.diagnosis.stator_statistic import (
+    is_stator_analysis,
+    planet_comb,
+    stator_weights,
+    weighted_null_thresholds,
+    weighted_statistics,
+)
 from epicycle.diagnosis.thresholds import null_thresholds, residual_density
 from epicycle.errors import DataError
 from epicycle.results import ReadOnly, to_plain
@@ -47,7 +54,8 @@ class LineAnalysis(ReadOnly):
     statistics : dict of str to float
         The detection statistic ``T_L`` per location: the family's noise-normalised lobe powers,
         summed over the lines and the channels (dimensionless; a sum of unit-mean terms under
-        "no defect").
+        "no defect"); for a stator record the planet's weighted by each line's expected SNR
+        (:mod:`epicycle.diagnosis.stator_statistic`).
     thresholds : dict of str to float
         Detection threshold of ``T_L`` per location (Monte Carlo, or as given to :func:`analyse`).
     own_statistics : dict of str to float
@@ -261,6 +269,9 @@ def analyse(
     n = next(iter(dec.values()))[0].size
     resolution = rate / n
     computed, ff = line_families(config, carrier_hz, rate, resolution, settings)
+    stator = is_stator_analysis(chans)  # a PMSG's stator record: the planet's whole comb, weighted
+    if stator:
+        computed["planet"] = planet_comb(computed, ff, min(f_max, 0.45 * rate), resolution)
     families = computed if families is None else {k: np.asarray(v, dtype=float) for k, v in families.items()}
     check_length(recording, config, carrier_hz)
     spectra = {k: psd(x, rate) for k, (x, _) in dec.items()}
@@ -270,15 +281,19 @@ def analyse(
         drop_carried_lines(baseline, spectra, families, ff, resolution, guard, f_max, rate)
         guard = guard_mask(f0, families, ff, resolution)
     masks = exclusive_lines(config, families, f_m, resolution)
+    weights = stator_weights(spectra, families, guard) if stator else {}
     stats = dict.fromkeys(LOCATIONS, 0.0)
     own = dict.fromkeys(LOCATIONS, 0.0)
     excess = dict.fromkeys(LOCATIONS, 0.0)
     table: dict[str, Any] = {}
-    for k, (x, _) in dec.items():
+    for c, (k, (x, _)) in enumerate(dec.items()):
         f, p = spectra[k]
         for loc in LOCATIONS:
             if families[loc].size:
-                line = line_statistics(f, p, families[loc], guard)
+                if loc in weights:  # a stator record's planet: the weighted matched lobes
+                    line = weighted_statistics(f, p, families[loc], guard, weights[loc][c])
+                else:
+                    line = line_statistics(f, p, families[loc], guard)
                 stats[loc] += float(np.sum(line))
                 own[loc] += float(np.sum(line[masks[loc]]))
                 excess[loc] += excess_power(f, p, families[loc], guard)
@@ -293,6 +308,11 @@ def analyse(
         thresholds, own_thresholds = null_thresholds(
             n, rate, families, ff, resolution, len(dec), settings, masks, densities, tones
         )
+        if weights:  # a stator record's planet: the null of its weighted statistic
+            w_whole, w_own = weighted_null_thresholds(
+                n, rate, families, ff, resolution, settings, masks, weights, densities, tones
+            )
+            thresholds, own_thresholds = {**thresholds, **w_whole}, {**own_thresholds, **w_own}
     else:
         own_thresholds = None
     return LineAnalysis(
