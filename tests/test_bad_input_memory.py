@@ -52,3 +52,13 @@ def test_a_record_too_large_to_diagnose_is_refused_with_the_span_that_fits(monke
     assert err.value.parameter == "recording"
     assert "big.csv: diagnosing its 20,000 samples × 2 channels needs about 6 MB" in message
     assert "up to about 3.33 s at 1000 Hz" in message
+
+
+def test_the_estimate_reads_a_mat_files_listing_and_leaves_other_files_to_their_reader(tmp_path):
+    import scipy.io
+
+    scipy.io.savemat(tmp_path / "r.mat", {"motor_current": np.zeros(5000), "time": np.zeros(5000)})
+    assert load_estimate(tmp_path / "r.mat") == (16.0 * 10_000, "its 10,000 values")
+    (tmp_path / "r.xlsx").write_bytes(b"\0" * 1000)  # unsupported: the reader says so, not the check
+    (tmp_path / "v73.mat").write_bytes(b"\0" * 1000)  # not a MAT file scipy lists
+    assert load_estimate(tmp_path / "r.xlsx")[0] == 0 and load_estimate(tmp_path / "v73.mat")[0] == 0

@@ -138,10 +138,10 @@ def test_a_model_without_series_is_unchanged_by_the_feature():
 def test_diagnosis_step_response_is_the_pi_loops():
     # the diagnosis predicts the loop's lag from a short step run of the model (profile.py); its
     # step response is the rigid drive train's PI loop above, to the mesh compliance's difference
-    from epicycle.diagnosis.profile import PROFILE_RATE_HZ, STEP_LEAD_S, loop_step_response
+    from epicycle.diagnosis.profile import PROFILE_RATE_HZ, loop_step_response, step_window
 
     step = loop_step_response(paper(), FS, 20.0)  # 20 Hz smoothing: far above the 0.4 Hz loop
-    tau = np.arange(step.size) / PROFILE_RATE_HZ - STEP_LEAD_S
+    tau = np.arange(step.size) / PROFILE_RATE_HZ - step_window()[0]
     _, theory = signal.step(loop(paper())[0], T=tau[tau >= 0])
     after = tau[tau >= 0] >= 0.1  # the zero-phase smoothing answers within 0.05 s of the step
     assert np.abs(step[tau >= 0] - theory)[after].max() < 0.005  # the mesh ripple: ±0.001 left
@@ -149,20 +149,54 @@ def test_diagnosis_step_response_is_the_pi_loops():
     assert step[-1] == pytest.approx(1.0, abs=2e-3)  # a type-1 loop: no steady error
 
 
+def swing(duration: float):
+    t = np.arange(0.0, duration + 5.0, 0.05)
+    return t, W0 * (1 + 0.08 * np.sin(2 * np.pi * 0.1 * t))
+
+
 def test_predicted_speed_is_what_a_run_along_the_profile_follows():
     # the set point's correction rests on the speed predicted by convolution with the step
-    # response: on a ±8 % swing at 0.1 Hz it is the speed a full run follows, to a tenth of the lag
-    from epicycle.diagnosis.profile import followed_speed, loop_step_response, set_point_series
+    # response, at the diagnosis's own tracking bandwidth (0.42 Hz on this rig): on a ±8 % swing
+    # at 0.1 Hz it is the speed a full run follows, to 8 % of the lag (measured 5.9 %; 9.6 % with
+    # the smoothing's whole early answer kept, 3.1 s)
+    from epicycle.diagnosis.angle import tracking_hz
+    from epicycle.diagnosis.profile import (
+        PROFILE_RATE_HZ,
+        followed_speed,
+        loop_step_response,
+        set_point_series,
+        step_window,
+    )
 
-    t = np.arange(0.0, 25.0, 0.05)
-    w = W0 * (1 + 0.08 * np.sin(2 * np.pi * 0.1 * t))
-    res = simulate(paper(), 20.0, FS, inputs=ModelInputs(set_point_series=(t, w)))
-    ts, run = set_point_series(paper(), res["carrier_angle"], FS, 2.0)
-    at = ts <= 18.0  # the last seconds: the smoothing's edge
-    predicted = followed_speed(w, loop_step_response(paper(), FS, 2.0))[: ts.size][at]
+    track = tracking_hz(paper(), W0 / (2 * np.pi * derive_geometry(paper().gear_set).ratio))
+    assert 0.3 < track < 0.5
+    t, w = swing(30.0)
+    res = simulate(paper(), 30.0, FS, inputs=ModelInputs(set_point_series=(t, w)))
+    ts, run = set_point_series(paper(), res["carrier_angle"], FS, track)
+    at = (ts >= 4.0) & (ts <= 26.0)  # away from the smoothing's edges
+    lead = round(step_window()[0] * PROFILE_RATE_HZ)
+    predicted = followed_speed(w, loop_step_response(paper(), FS, track), lead)[: ts.size][at]
     lag = w[: ts.size][at] - run[at]
     assert np.abs(lag).max() > 0.01 * W0  # a real lag, a fifth of the swing
-    assert np.abs(predicted - run[at]).max() < 0.1 * np.abs(lag).max()
+    assert np.abs(predicted - run[at]).max() < 0.08 * np.abs(lag).max()
+
+
+def test_a_record_shorter_than_the_step_run_gets_the_full_run(monkeypatch):
+    # the step run replaces a full run only where it is the shorter; both correct the same lag
+    import epicycle.diagnosis.profile as profile
+    from epicycle.io import Recording
+
+    t, w = swing(8.0)  # the step run is 9 s
+    res = simulate(paper(), 8.0, FS, inputs=ModelInputs(set_point_series=(t, w)))
+    rec = Recording("r", FS, {"motor_current": res["motor_current"]}, res["carrier_angle"])
+    steps = []
+    monkeypatch.setattr(profile, "loop_step_response", lambda *a: steps.append(a) or pytest.fail("step run"))
+    drive, _ = profile.profile_drive(paper(), rec, rec.carrier_angle, 0.42, 500.0, ["motor_current"])
+    assert not steps and drive.duration == pytest.approx(8.0, abs=1e-3)
+    series = drive.inputs.set_point_series
+    # the corrected set point leads the measured speed: the loop's lag is added back
+    measured = profile.set_point_series(paper(), rec.carrier_angle, FS, 0.42)[1]
+    assert np.abs(series[1] - measured).max() > 0.005 * W0
 
 
 # ------------------------------------------------------------------------------ configuration

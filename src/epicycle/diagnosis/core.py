@@ -6,7 +6,7 @@ import logging
 import math
 import warnings
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import replace
 
 import numpy as np
@@ -213,7 +213,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
             chans,
             frame,
             along=drive,
-            early=early if location == guess else None,
+            early=None if early is None else (guess, early),
         )
         if estimate is not None:
             size, interval, crack = estimate.depth, estimate.interval, estimate.crack
@@ -222,6 +222,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
             planet, reason = identify_planet_from_vibration(full, at_speed, averages)
         elif identifiable and size is not None and recording.carrier_angle is not None:
             planet, reason = identify_planet(recording, at_speed, size, chans)
+    if early is not None:  # a wrong guess's run too: nothing runs on after the result
+        wait([early])
     return DiagnosisResult(
         detected=detected,
         location=location,
@@ -267,7 +269,7 @@ def model_runs(in_angle, recording, frame, config, settings, at_speed, baseline,
     guess, score = likely_location(in_angle, config, settings, 1.0)
     if score < GUESS_SCORE:
         return drive, described, None, None
-    ahead = ThreadPoolExecutor(max_workers=1)  # not waited for: a wrong guess's run ends on its own
+    ahead = ThreadPoolExecutor(max_workers=1)
     early = ahead.submit(first_fit_run, at_speed, guess, duration, fs, chans, drive)
     ahead.shutdown(wait=False)
     return drive, described, guess, early

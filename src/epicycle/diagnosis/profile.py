@@ -37,7 +37,11 @@ from epicycle.io import ModelInputs, Recording
 PROFILE_MIN_VARIATION = 0.005  # below ±0.5 % the record's speed is constant for the model
 PROFILE_RATE_HZ = 20.0  # points per second of the set-point and torque series
 # the speed loop's lag (profile_drive) from a step run: the step, the response kept before the step
-# (the zero-phase smoothing answers early) and after it (paper rig: within 1e-4 of its end 4.6 s after it)
+# and after it (the paper rig's loop within 1e-4 of its end 4.6 s after it). The zero-phase
+# smoothing to the tracking bandwidth answers early, on the paper rig (0.42 Hz) 5 % of the step
+# 1 s before it; keeping 3.1 s, all of it, predicted the full run's speed worse (within 9 % of the
+# loop's lag on a ±8 % swing, against 6 % with 1 s: test_set_point.py), the runs' own smoothing
+# edges weighing more than the truncation
 STEP_SIZE = 0.01
 STEP_LEAD_S = 1.0
 STEP_SETTLE_S = 6.0
@@ -176,12 +180,17 @@ class ProfileDrive:
         return Recording("model", res.fs, chans, res["carrier_angle"][cut])
 
 
+def step_window() -> tuple[float, float]:
+    """The span of :func:`loop_step_response` before and after the step, s."""
+    return STEP_LEAD_S, STEP_SETTLE_S
+
+
 def loop_step_response(config, fs: float, tracking_hz: float) -> np.ndarray:
     """The speed loop's response to a small step of its set point, per unit of the step, at
-    ``PROFILE_RATE_HZ`` points a second from :data:`STEP_LEAD_S` before the step to
-    :data:`STEP_SETTLE_S` after it: a short run of ``config`` (speed-controlled, from its operating
-    point at ``controller.set_point``, output at ``fs``) whose speed is measured as a record's is
-    (:func:`set_point_series`, smoothed to ``tracking_hz``: the smoothing's own lag included).
+    ``PROFILE_RATE_HZ`` points a second over :func:`step_window` before and after the step: a
+    short run of ``config`` (speed-controlled, from its operating point at
+    ``controller.set_point``, output at ``fs``) whose speed is measured as a record's is
+    (:func:`set_point_series`, smoothed to ``tracking_hz``: the smoothing's own spread included).
 
     Convolved with a set-point series (:func:`followed_speed`), it predicts the speed a full run
     would follow, while the loop stays linear over the swing (its voltage within its limits)."""
@@ -189,19 +198,20 @@ def loop_step_response(config, fs: float, tracking_hz: float) -> np.ndarray:
     from epicycle.dynamics.simulation import simulate
 
     w0 = config.controller.set_point
-    t_step = STEP_LEAD_S + 1.0  # a second more before the window: the smoothing's edge
-    end = t_step + STEP_SETTLE_S + 1.0
+    before, after = step_window()
+    t_step = before + 1.0  # a second more on each side: the smoothing's edges
+    end = t_step + after + 1.0
     t = np.array([0.0, t_step, t_step + 1e-3, end + 1.0])
     w = w0 * np.array([1.0, 1.0, 1.0 + STEP_SIZE, 1.0 + STEP_SIZE])
     res = simulate(model_config(config), end, fs, inputs=ModelInputs(set_point_series=(t, w)))
     ts, ws = set_point_series(config, res["carrier_angle"], res.fs, tracking_hz)
-    k = np.arange(-round(STEP_LEAD_S * PROFILE_RATE_HZ), round(STEP_SETTLE_S * PROFILE_RATE_HZ) + 1)
+    k = np.arange(-round(before * PROFILE_RATE_HZ), round(after * PROFILE_RATE_HZ) + 1)
     return (np.interp(t_step + k / PROFILE_RATE_HZ, ts, ws) - w0) / (w0 * STEP_SIZE)
 
 
-def followed_speed(w: np.ndarray, step: np.ndarray) -> np.ndarray:
+def followed_speed(w: np.ndarray, step: np.ndarray, lead: int) -> np.ndarray:
     """The speed a linear loop with the step response ``step`` (:func:`loop_step_response`,
-    ``PROFILE_RATE_HZ`` points a second, :data:`STEP_LEAD_S` of it before the step) follows when
+    ``PROFILE_RATE_HZ`` points a second, its first ``lead`` points before the step) follows when
     its set point runs through ``w`` (the same rate) from a steady start at ``w[0]``: the set
     point's increments convolved with the step response (scipy.signal).
 
@@ -209,17 +219,15 @@ def followed_speed(w: np.ndarray, step: np.ndarray) -> np.ndarray:
     --------
     A loop that lags by one sample, and one that follows exactly:
 
-    >>> lead = round(STEP_LEAD_S * PROFILE_RATE_HZ)
-    >>> late = np.r_[np.zeros(lead + 1), np.ones(10)]
-    >>> followed_speed(np.array([1.0, 2.0, 4.0, 4.0]), late).tolist()
+    >>> late = np.r_[np.zeros(3), np.ones(10)]
+    >>> followed_speed(np.array([1.0, 2.0, 4.0, 4.0]), late, lead=2).tolist()
     [1.0, 1.0, 2.0, 4.0]
-    >>> exact = np.r_[np.zeros(lead), np.ones(11)]
-    >>> followed_speed(np.array([1.0, 2.0, 4.0, 4.0]), exact).tolist()
+    >>> exact = np.r_[np.zeros(2), np.ones(11)]
+    >>> followed_speed(np.array([1.0, 2.0, 4.0, 4.0]), exact, lead=2).tolist()
     [1.0, 2.0, 4.0, 4.0]
     """
     from scipy.signal import convolve
 
-    lead = round(STEP_LEAD_S * PROFILE_RATE_HZ)
     increments = np.diff(w, prepend=w[0])
     settled = np.r_[step, np.full(w.size, step[-1])]  # past its end the loop has settled
     # sample i + lead of the convolution: each increment m answered at lag i − m
@@ -249,13 +257,18 @@ def profile_drive(
     sets = {**start, "controller.set_point": float(w[0]), "controller.set_point_file": None}
     # the speed loop lags its set point (paper rig: a fifth of a 0.1 Hz swing): the set point
     # corrected once by the speed the loop misses following the measured speed, predicted from
-    # its step response (on the paper rig's ±8 % swings within 0.08 % of the mean speed of what
-    # a full run along the profile follows, in a fifth of the time); a loop slower than the step
-    # run is measured by that full run
-    step = loop_step_response(config.with_defects().with_overrides(sets), fs, tracking_hz)
-    tail = step[-round(STEP_TAIL_S * PROFILE_RATE_HZ) :]
-    if np.ptp(tail) < 0.01 * max(abs(tail[-1]), 1e-12):
-        followed = followed_speed(w, step)
+    # its step response (test_set_point.py: within a tenth of the lag of what a full run along
+    # the profile follows, in a fifth of the time); a loop slower than the step run, or a record
+    # shorter than it, gets that full run
+    before, after = step_window()
+    step = None
+    if recording.duration > before + after + 2.0:  # else the full run is the shorter
+        step = loop_step_response(config.with_defects().with_overrides(sets), fs, tracking_hz)
+        tail = step[-round(STEP_TAIL_S * PROFILE_RATE_HZ) :]
+        if np.ptp(tail) >= 0.01 * max(abs(tail[-1]), 1e-12):
+            step = None  # a loop slower than the step run
+    if step is not None:
+        followed = followed_speed(w, step, round(before * PROFILE_RATE_HZ))
     else:
         first = ProfileDrive(sets, ModelInputs(set_point_series=(t, w)), 0.0, recording.duration, fs, chans)
         t1, w1 = set_point_series(config, first.run(config.with_defects()).carrier_angle, fs, tracking_hz)

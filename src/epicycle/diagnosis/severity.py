@@ -27,8 +27,9 @@ from epicycle.io import Recording
 
 FIT_ITERATIONS = 6
 CRACK_ITERATIONS = 2  # the secant step from two runs
-# the runs behind the model-form spread: this many periods of the located defect's frequency,
-# after SETTLING_PERIODS left out (ratios between runs of one length; the fits run the full length)
+# the runs behind the model-form spread and the crack fit: this many periods of the located
+# defect's frequency, after SETTLING_PERIODS left out (ratios between runs of one length; the
+# spall fit runs the full length)
 SENSITIVITY_PERIODS = 16
 SETTLING_PERIODS = 4
 MAX_CRACK_LOSS = 0.95  # an equivalent crack past this loses the tooth: reported as "≥"
@@ -203,7 +204,8 @@ def severity(
     runs follow the record's own operating profile for its whole length, as the null's healthy
     model does (a swing sweeps the mesh load and the modes the family's lines sit on); the
     model-form and crack runs stay at the mean speed, compared with the nominal run of their kind.
-    ``early``: a future of the fit's first run (:func:`first_fit_run`) started before.
+    ``early``: ``(location, future)``, the fit's first run (:func:`first_fit_run`) started before
+    for a guessed location; used when the guess is ``location``.
     """
     measured = analysis.excess[location]
     if measured <= 0:
@@ -215,15 +217,12 @@ def severity(
     }
     runs: dict[str, tuple[float, LineAnalysis]] = {}
 
-    def model(config, span: float = duration, settle: float = 0.0) -> LineAnalysis:
-        res = frame.record(simulated_recording(config, span, fs, chans, settle))  # in the record's domain
-        return analyse(res, at_speed, settings, analysis.carrier_hz, **given)
-
     start = first_depth(at_speed)
+    guess, ahead = early or (None, None)
 
     def spall(depth: float) -> float:  # along the record's profile when it varies
-        if early is not None and depth == start:
-            record = early.result()
+        if guess == location and depth == start:
+            record = ahead.result()
         else:
             record = fit_run(equivalent_spall(at_speed, location, depth), duration, fs, chans, along)
         fitted = analyse(frame.record(record), at_speed, settings, analysis.carrier_hz, **given)
@@ -236,11 +235,9 @@ def severity(
     lowest = min(analysis.frequencies[v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
     span = min(max(SENSITIVITY_PERIODS * period, 5.5 / lowest), duration)
 
-    def short(config) -> LineAnalysis:  # at the mean speed, after settling
-        return model(config, span, SETTLING_PERIODS * period)
-
-    def perturbed(overrides: dict[str, Any], depth: float) -> LineAnalysis:
-        return short(equivalent_spall(at_speed.with_overrides(overrides), location, depth))
+    def short(config) -> LineAnalysis:  # at the mean speed, after settling, in the record's domain
+        res = frame.record(simulated_recording(config, span, fs, chans, SETTLING_PERIODS * period))
+        return analyse(res, at_speed, settings, analysis.carrier_hz, **given)
 
     depth = fit_size(spall, measured, start, math.inf, 1 if linear else FIT_ITERATIONS)
     if depth is None:
@@ -260,13 +257,16 @@ def severity(
 
     # the solver and the kernel release the GIL: on two cores the runs go side by side
     with ThreadPoolExecutor(max_workers=2) as pool:
-        overrides = [{}] + [o for _, o, _ in perturbations(at_speed)]
-        varied_runs = [pool.submit(perturbed, o, depth) for o in overrides]
+        nominal = equivalent_spall(at_speed, location, depth)
+        configs = [nominal] + [nominal.with_overrides(o) for _, o, _ in perturbations(at_speed)]
+        varied_runs = [pool.submit(short, config) for config in configs]
         # the equivalent crack: the loss whose run of the model-form runs' kind carries the power
         # of the nominal one (the fitted spall), from the loss whose first-order TE area is the
         # spall's (CRACK_ITERATIONS runs; as the record's speed varies, crack and spall on one
         # gear are taken to follow the profile alike)
         target = varied_runs[0].result().excess[location]
-        loss = fit_size(crack, target, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
+        loss = None  # a nominal run with no excess on the family: no crack to match it
+        if target > 0:
+            loss = fit_size(crack, target, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
         varied = [run.result() for run in varied_runs]
     return assess(analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS)

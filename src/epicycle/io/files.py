@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import secrets
 from collections.abc import Callable
@@ -163,41 +164,53 @@ def load_estimate(path: str | Path, only: set[str] | None = None) -> tuple[float
     r"""The memory a read of ``path`` (:func:`read_recording`, the columns ``only`` of a Parquet
     file) takes, bytes, and what it loads, from the file's size and its first lines or its
     metadata, without reading it: 16 B a value (the values and the table they come from) for CSV
-    and Parquet, five times the file for JSON (Python lists of floats), twice it for MAT and TDMS.
+    and Parquet, twice the arrays a MAT file lists, twice the file for TDMS, five times it for
+    JSON (Python lists of floats); 0 for what the readers do not read (they say why).
 
     Examples
     --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "r.csv"
-    >>> _ = path.write_text("time,motor_current\n" + "".join(f"{i / 1e4:.4f},1.25\n" for i in range(1000)))
+    >>> rows = "".join(f"{i / 1e4:.4f},1.25\r\n" for i in range(1000))
+    >>> _ = path.write_bytes(("# epicycle {...}\r\ntime,motor_current\r\n" + rows).encode())
     >>> need, what = load_estimate(path)
     >>> what, round(need / 1000)
     ('about 1,000 rows × 2 columns', 32)
     """
+    from epicycle.config.limits import gigabytes
+
     path = Path(path)
     size = path.stat().st_size
     suffix = path.suffix.lower()
-    if suffix == ".parquet":
-        import pyarrow.parquet as pq
+    try:
+        if suffix == ".parquet":
+            import pyarrow.parquet as pq
 
-        try:
             meta = pq.read_metadata(path)
-        except Exception:  # not Parquet: the reader says so
-            return 0.0, ""
-        names = pq.read_schema(path).names
-        cols = len([c for c in names if only is None or c in only])
-        return 16.0 * meta.num_rows * cols, f"{meta.num_rows:,} rows × {cols} columns"
+            names = meta.schema.to_arrow_schema().names
+            cols = len([c for c in names if only is None or c in only])
+            return 16.0 * meta.num_rows * cols, f"{meta.num_rows:,} rows × {cols} columns"
+        if suffix == ".mat":
+            import scipy.io
+
+            values = sum(math.prod(shape) for _, shape, _ in scipy.io.whosmat(path))
+            return 16.0 * values, f"its {values:,} values"
+    except Exception:  # not Parquet, a MATLAB v7.3 file: the reader says so
+        return 0.0, ""
     if suffix in (".csv", ".txt"):
         with open(path, "rb") as fh:
-            head = fh.read(1 << 16).splitlines()
-        lines = [ln for ln in head[:-1] if ln and not ln.startswith(b"#")] or head[:1]
-        if len(lines) < 2:
+            header, skipped = fh.readline(), 0
+            while header.startswith(b"#"):  # an epicycle metadata line, comments
+                skipped += len(header)
+                header = fh.readline()
+            data = fh.read(1 << 16).split(b"\n")[:-1]  # whole lines, their "\r" counted
+        if not data:
             return 0.0, ""
-        cols = lines[0].count(b",") + 1
-        rows = round((size - len(lines[0]) - 1) / (sum(map(len, lines[1:])) / (len(lines) - 1) + 1))
+        cols = header.count(b",") + 1
+        rows = round((size - skipped - len(header)) / (sum(map(len, data)) / len(data) + 1))
         return 16.0 * rows * cols, f"about {rows:,} rows × {cols} columns"
-    factor = 5.0 if suffix == ".json" else 2.0
-    return factor * size, f"its {size / 1e9:.3g} GB"
+    factor = {".json": 5.0, ".tdms": 2.0}.get(suffix, 0.0)
+    return factor * size, f"its {gigabytes(size)}"
 
 
 def check_load(path: str | Path, only: set[str] | None, way_out: str) -> None:

@@ -1,0 +1,41 @@
+"""The severity fit's first model run, started beside the null's when the record points at a
+location (diagnosis.core.model_runs), is the run the fit would make: the diagnosis is the same
+whether the guess is right, absent or wrong."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import noisy
+
+from epicycle import load_preset, simulate
+from epicycle.config import Spall
+from epicycle.diagnosis import diagnose
+from epicycle.results import to_plain
+
+
+@pytest.fixture(scope="module")
+def case():
+    paper = load_preset("paper", {"solver.initial_state": "operating_point"})
+    run = simulate(paper.with_defects(Spall(gear="ring", tooth=3, depth=8e-6)), 20.0, 4000.0)
+    return paper, noisy(run, np.random.default_rng(3))
+
+
+def diagnosis(case):
+    paper, rec = case
+    return to_plain(diagnose(rec, paper).as_dict())
+
+
+def test_right_absent_and_wrong_guesses_give_one_diagnosis(case, monkeypatch):
+    import epicycle.diagnosis.core as core
+
+    used = []
+    first_fit_run = core.first_fit_run
+    monkeypatch.setattr(core, "first_fit_run", lambda *a: used.append(a[1]) or first_fit_run(*a))
+    right = diagnosis(case)
+    assert used == ["ring"] and right["location"] == "ring" and right["severity"] > 0
+    monkeypatch.setattr(core, "GUESS_SCORE", np.inf)
+    assert diagnosis(case) == right and used == ["ring"]  # no guess: no early run
+    monkeypatch.setattr(core, "GUESS_SCORE", 3.0)
+    monkeypatch.setattr(core, "likely_location", lambda *a: ("sun", 50.0))
+    assert diagnosis(case) == right and used == ["ring", "sun"]  # wrong: run, then not used
