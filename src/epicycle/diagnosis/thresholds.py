@@ -1,5 +1,9 @@
 """Detection thresholds under "no defect": Monte Carlo on Gaussian noise (white, or shaped like the
-record's own residual spectrum), optionally with the lines a healthy machine carries, gamma fit."""
+record's own residual spectrum), optionally with the lines a healthy machine carries.
+
+On white noise without carried lines (the default null) the threshold is the quantile of the
+statistic's exact sum structure over the Monte Carlo's pooled line values
+(:func:`pooled_sum_quantile`); otherwise a gamma law fitted to the Monte Carlo's sums."""
 
 from __future__ import annotations
 
@@ -9,11 +13,21 @@ from typing import Any
 
 import numpy as np
 
-from epicycle.diagnosis.lines import FLOOR_BINS, LOCATIONS, guard_mask, line_statistics
+from epicycle.diagnosis.lines import (
+    FLOOR_BINS,
+    LOBE_BINS,
+    LOCATIONS,
+    guard_mask,
+    line_bins,
+    line_statistics,
+    lobe_powers,
+)
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.signal import psd
 
 BATCH = 25  # noise records per batch (memory: BATCH × channels × samples floats)
+CLUSTER_BINS = LOBE_BINS + 1  # lines this close (bins) share raw DFT bins through the Hann lobe
+GRID_STEP = 0.01  # grid of :func:`pooled_sum_quantile`, in units of a line's lobe noise
 SHAPE_BINS = 2 * FLOOR_BINS  # half-width of the running mean of the log PSD in
 # :func:`residual_density`, bins: twice the noise floor's (a line's statistic only sees the
 # spectrum's shape within its floor window; a shape smoothed over less scatters *within* that
@@ -83,10 +97,18 @@ def null_thresholds(
     """Each location's threshold: the (1 − α/3) quantile of its statistic under "no defect".
 
     ``settings.realizations`` noise records of ``n_samples`` at ``fs`` (``n_channels`` channels
-    each, summed as the record's channels are) give the statistic's values; a gamma distribution
-    fitted to them by moments gives the quantile (Bonferroni over the three locations). Returned
-    for the whole family (detection) and for its lines in ``masks`` (location), from the same
-    noise; the guard is that of ``families`` (see :func:`epicycle.diagnosis.lines.guard_mask`).
+    each, summed as the record's channels are) give the statistic's null (Bonferroni over the three
+    locations). Returned for the whole family (detection) and for its lines in ``masks``
+    (location), from the same noise; the guard is that of ``families`` (see
+    :func:`epicycle.diagnosis.lines.guard_mask`).
+
+    On white noise without ``tones`` (the default) the quantile is that of the statistic's sum
+    over its lines (:func:`pooled_null_thresholds`): each line's value drawn from the values of
+    every line of every record, the lines independent but for those sharing DFT bins. The
+    records' 200 sums alone gave a gamma law fitted by moments, whose (1 − α/3) quantile
+    scattered with the Monte Carlo's draw (a location's rate 0.17–1.0 % for a designed 0.33 %, the
+    same for every record of one length, whose noise draw is the same) and sat low on average (a
+    gamma's tail is lighter than the sum's): 1.4 % false alarms per record designed 1 %.
 
     The noise is white unless ``densities`` gives each channel's one-sided PSD on the
     ``rfftfreq(n_samples, 1/fs)`` bins (:func:`residual_density`: the record's own noise
@@ -94,16 +116,22 @@ def null_thresholds(
     ``powers`` of shape (draws, channels, lines) in units of each line's lobe noise (a sinusoid,
     random phase, per line, of that power relative to the Monte Carlo noise:
     :func:`tone_scale`); each noise record takes one draw at random (a bootstrap over healthy
-    baselines, :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
-    floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py --noise``
-    measures the false-alarm rate on pink, red and resonant noise).
+    baselines, :mod:`epicycle.diagnosis.baselines`). With either, each line's null differs (a
+    carried line, a curved noise spectrum), the pooled law does not apply, and the quantile is
+    the gamma law's fitted to the records' sums. The statistic normalises each line by its local
+    noise floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py
+    --noise`` measures the false-alarm rate on pink, red and resonant noise).
     """
+    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
+    carried = tones is not None and tones[0].size > 0
+    if densities is None and not carried:
+        return pooled_null_thresholds(n_samples, fs, families, ff, resolution, n_channels, settings, masks)
     rng = np.random.default_rng(settings.seed)
     guard = guard_mask(np.fft.rfftfreq(n_samples, 1 / fs), families, ff, resolution)
     whole: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     own: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     t = np.arange(n_samples) / fs
-    if tones is not None and tones[0].size:  # to the Monte Carlo noise's units
+    if carried:  # to the Monte Carlo noise's units
         tones = (tones[0], np.asarray(tones[1]) * tone_scale(tones[0], n_samples, fs, n_channels, densities))
     for start in range(0, settings.realizations, BATCH):
         count = min(BATCH, settings.realizations - start)
@@ -111,17 +139,114 @@ def null_thresholds(
             noise = rng.normal(size=(count, n_channels, n_samples))
         else:
             noise = np.stack([shaped_noise(rng, d, n_samples, fs, count) for d in densities], axis=1)
-        if tones is not None and tones[0].size:
+        if carried:
             noise += tone_records(rng, tones, t, count)
         w, o = null_statistics(noise, fs, families, guard, masks)
         for loc in LOCATIONS:
             whole[loc].append(w[loc])
             own[loc].append(o[loc])
-    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
     return (
         {loc: gamma_quantile(np.concatenate(whole[loc]), q) for loc in LOCATIONS},
         {loc: gamma_quantile(np.concatenate(own[loc]), q) for loc in LOCATIONS},
     )
+
+
+def pooled_null_thresholds(
+    n_samples: int,
+    fs: float,
+    families: dict[str, np.ndarray],
+    ff: dict[str, Any],
+    resolution: float,
+    n_channels: int,
+    settings: DiagnosisSettings,
+    masks: dict[str, np.ndarray],
+) -> tuple[dict[str, float], dict[str, float]]:
+    """:func:`null_thresholds` on white noise: the quantiles of the statistics' sums over pooled
+    line values.
+
+    Under "no defect" a location's statistic is a sum of its lines' noise-normalised lobe powers
+    over the lines and the channels; on white noise every line's value has one law (a Hann lobe's
+    power over a floor of about 74 bins) and lines apart by more than ``CLUSTER_BINS`` share no DFT
+    bin: they are independent (the floors' overlap aside). The Monte Carlo's records give that law
+    from every line of every record and channel (200 records of 2 channels and 48 lines: 19 200
+    values, against 200 sums for a gamma fit), a line family's sum is then convolved from it
+    (:func:`pooled_sum_quantile`), a line met twice in a family (the sun's ``f_m + 3·f_d`` is its
+    ``2·f_m − 3·f_d`` when ``f_m = 6·f_d``) or a cluster of lines sharing bins counted as one value
+    times its lines (comonotone: conservative). Each value is divided by the pooled mean of its
+    lobe's power over the lobe's expected noise (``2·LOBE_BINS/n`` for unit-variance white noise: a
+    ratio estimator, which removes the Monte Carlo's error on the noise's mean power; the
+    thresholds of 10 Monte Carlo draws then scatter ±0.4 % instead of ±3 %).
+    """
+    rng = np.random.default_rng(settings.seed)
+    f = np.fft.rfftfreq(n_samples, 1 / fs)
+    guard = guard_mask(f, families, ff, resolution)
+    present = [v for v in families.values() if np.size(v)]
+    lines = np.unique(np.concatenate(present)) if present else np.zeros(0)
+    values, lobes = [], []
+    for start in range(0, settings.realizations if lines.size else 0, BATCH):
+        count = min(BATCH, settings.realizations - start)
+        _, p = psd(rng.normal(size=(count, n_channels, n_samples)), fs)
+        values.append(line_statistics(f, p, lines, guard).ravel())
+        lobes.append(lobe_powers(f, p, lines).ravel())
+    pool = np.concatenate(values) / (np.mean(np.concatenate(lobes)) * n_samples / (2 * LOBE_BINS)) if values else None
+    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
+
+    def threshold(chosen: np.ndarray) -> float:
+        if pool is None or not np.size(chosen):
+            return math.inf
+        return pooled_sum_quantile(pool, np.tile(cluster_counts(f, chosen), n_channels), q)
+
+    whole = {loc: threshold(np.asarray(families[loc])) for loc in LOCATIONS}
+    own = {loc: threshold(np.asarray(families[loc])[masks[loc]]) for loc in LOCATIONS}
+    return whole, own
+
+
+def cluster_counts(f: np.ndarray, lines: np.ndarray) -> np.ndarray:
+    """The lines of a family grouped into independent units: how many lines each unit holds, the
+    lines of a unit within ``CLUSTER_BINS`` bins of the next (their Hann lobes share DFT bins; the
+    same line met twice is at 0 bins).
+
+    Examples
+    --------
+    >>> f = np.arange(1000.0)
+    >>> cluster_counts(f, np.array([100.0, 300.0, 100.0, 303.0, 600.0])).tolist()
+    [2, 2, 1]
+    """
+    b = np.sort(line_bins(f, np.asarray(lines, dtype=float)))
+    starts = np.flatnonzero(np.r_[True, np.diff(b) > CLUSTER_BINS])
+    return np.diff(np.r_[starts, b.size])
+
+
+def pooled_sum_quantile(values: np.ndarray, counts: np.ndarray, q: float, step: float = GRID_STEP) -> float:
+    """The ``q`` quantile of ``Σ_j counts_j · R_j``, the ``R_j`` independent, each distributed as
+    the sample ``values`` (non-negative): the sample's histogram on a grid of ``step``, scaled by
+    each count and convolved (scipy's FFT).
+
+    Examples
+    --------
+    >>> from scipy.stats import gamma
+    >>> x = np.random.default_rng(0).exponential(size=200_000)
+    >>> round(pooled_sum_quantile(x, np.array([1, 1, 1]), 0.99), 1), round(float(gamma.ppf(0.99, 3)), 1)
+    (8.4, 8.4)
+    >>> round(pooled_sum_quantile(x, np.array([2]), 0.99), 1), round(float(2 * np.log(100)), 1)
+    (9.2, 9.2)
+    """
+    from scipy.fft import irfft, next_fast_len, rfft
+
+    x = np.asarray(values, dtype=float).ravel()
+    c = np.asarray(counts, dtype=int)
+    k = np.rint(x / step).astype(int)
+    pmf = np.bincount(k) / x.size
+    top = float(np.sum(c) * x.mean() + 40 * math.sqrt(np.sum(c**2) * x.var()) + c.max() * x.max())
+    size = next_fast_len(int(top / step) + 2, real=True)
+    spectrum = np.ones(size // 2 + 1, dtype=complex)
+    for m, times in zip(*np.unique(c, return_counts=True), strict=True):
+        scaled = np.zeros(size)
+        np.add.at(scaled, np.minimum(np.arange(pmf.size) * m, size - 1), pmf)
+        spectrum *= rfft(scaled) ** times
+    total = np.clip(irfft(spectrum, size), 0.0, None)
+    cdf = np.cumsum(total) / total.sum()
+    return float(np.searchsorted(cdf, q) * step)
 
 
 def tone_records(
