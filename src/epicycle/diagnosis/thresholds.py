@@ -188,7 +188,9 @@ def pooled_null_thresholds(
         _, p = psd(rng.normal(size=(count, n_channels, n_samples)), fs)
         values.append(line_statistics(f, p, lines, guard).ravel())
         lobes.append(lobe_powers(f, p, lines).ravel())
-    pool = np.concatenate(values) / (np.mean(np.concatenate(lobes)) * n_samples / (2 * LOBE_BINS)) if values else None
+    pool = None
+    if values:  # each value over the pooled lobe power relative to its expectation, 2·LOBE_BINS/n
+        pool = np.concatenate(values) / (np.mean(np.concatenate(lobes)) * n_samples / (2 * LOBE_BINS))
     q = 1 - settings.false_alarm_rate / len(LOCATIONS)
 
     def threshold(chosen: np.ndarray) -> float:
