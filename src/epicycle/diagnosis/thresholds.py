@@ -20,6 +20,7 @@ from epicycle.diagnosis.lines import (
     guard_mask,
     line_bins,
     line_statistics,
+    lobe_noise,
     lobe_powers,
 )
 from epicycle.diagnosis.settings import DiagnosisSettings
@@ -165,64 +166,91 @@ def pooled_null_thresholds(
     line values.
 
     Under "no defect" a location's statistic is a sum of its lines' noise-normalised lobe powers
-    over the lines and the channels; on white noise every line's value has one law (a Hann lobe's
-    power over a floor of about 74 bins) and lines apart by more than ``CLUSTER_BINS`` share no DFT
-    bin: they are independent (the floors' overlap aside). The Monte Carlo's records give that law
-    from every line of every record and channel (200 records of 2 channels and 48 lines: 19 200
-    values, against 200 sums for a gamma fit), a line family's sum is then convolved from it
-    (:func:`pooled_sum_quantile`), a line met twice in a family (the sun's ``f_m + 3·f_d`` is its
-    ``2·f_m − 3·f_d`` when ``f_m = 6·f_d``) or a cluster of lines sharing bins counted as one value
-    times its lines (comonotone: conservative). Each value is divided by the pooled mean of its
-    lobe's power over the lobe's expected noise (``2·LOBE_BINS/n`` for unit-variance white noise: a
-    ratio estimator, which removes the Monte Carlo's error on the noise's mean power; the
-    thresholds of 10 Monte Carlo draws then scatter ±0.4 % instead of ±3 %).
+    over the lines and the channels, each line's value ``R_i = a_i·w_i``: its lobe's power over the
+    lobe's expected noise (``2·LOBE_BINS/n`` for unit-variance white noise), ``a_i``, times the
+    expected noise over the floor's estimate of it, ``w_i``. Lines apart by more than
+    ``CLUSTER_BINS`` share no DFT bin of their lobes, so the ``a_i`` are independent; on white noise
+    they have one law, and the ``w_i`` (means of about 74 bins) vary little. The Monte Carlo's
+    records give the law of ``R`` from every line of every record and channel (200 records of 2
+    channels and 48 lines: 19 200 values, against 200 sums for a gamma fit), and a family's sum is
+    convolved from it (:func:`pooled_sum_quantile`); a line met twice in a family (the sun's
+    ``f_m + 3·f_d`` is its ``2·f_m − 3·f_d`` when ``f_m = 6·f_d``) or a cluster of lines sharing
+    bins counts as one value times its lines (comonotone: conservative). Two terms the pooled law
+    leaves out are added from the floors alone: lines within ``2·FLOOR_BINS`` share floor bins, and
+    ``Cov(R_i, R_j) = E[a]²·Cov(w_i, w_j)`` (the lobes independent of each other and of the floors)
+    joins the sum as a Gaussian of that variance (on a 20 s paper-rig record the planet's lines, 28
+    bins apart, add 1.3 to a variance of 14.6; without it a location's rate was 4.6 % for 3.3 %);
+    and each line's mean ``E[w_i]`` (a more guarded floor, fewer bins, a higher mean) shifts the
+    sum from the pooled mean. The values are divided by the pooled mean of ``a`` (a ratio
+    estimator: the Monte Carlo's error on the noise's mean power cancels; the thresholds of 10
+    Monte Carlo draws then scatter ±0.4 % instead of ±3 %).
     """
     rng = np.random.default_rng(settings.seed)
     f = np.fft.rfftfreq(n_samples, 1 / fs)
     guard = guard_mask(f, families, ff, resolution)
     present = [v for v in families.values() if np.size(v)]
     lines = np.unique(np.concatenate(present)) if present else np.zeros(0)
-    values, lobes = [], []
+    expected = 2 * LOBE_BINS / n_samples  # a lobe's noise power for unit-variance white noise
+    values, lobes, weights = [], [], []
     for start in range(0, settings.realizations if lines.size else 0, BATCH):
         count = min(BATCH, settings.realizations - start)
         _, p = psd(rng.normal(size=(count, n_channels, n_samples)), fs)
-        values.append(line_statistics(f, p, lines, guard).ravel())
-        lobes.append(lobe_powers(f, p, lines).ravel())
-    pool = None
-    if values:  # each value over the pooled lobe power relative to its expectation, 2·LOBE_BINS/n
-        pool = np.concatenate(values) / (np.mean(np.concatenate(lobes)) * n_samples / (2 * LOBE_BINS))
+        noise = np.maximum(lobe_noise(f, p, lines, guard), 1e-300).reshape(-1, lines.size)
+        lobe = lobe_powers(f, p, lines).reshape(-1, lines.size)
+        values.append(lobe / noise)  # the line statistics (line_statistics)
+        lobes.append(lobe / expected)
+        weights.append(expected / noise)  # the floors' part of each value, 1 on average
+    if not values:
+        inf = dict.fromkeys(LOCATIONS, math.inf)
+        return inf, dict(inf)
+    pool = np.concatenate(values) / np.mean(np.concatenate(lobes))  # the ratio estimator
+    weights = np.concatenate(weights)
+    floors = np.cov(weights, rowvar=False).reshape(lines.size, lines.size)
+    mean_floor = weights.mean(axis=0)  # each line's: more guarded lines, fewer free bins, higher
+    column = line_bins(f, lines)
     q = 1 - settings.false_alarm_rate / len(LOCATIONS)
 
     def threshold(chosen: np.ndarray) -> float:
-        if pool is None or not np.size(chosen):
+        if not np.size(chosen):
             return math.inf
-        return pooled_sum_quantile(pool, np.tile(cluster_counts(f, chosen), n_channels), q)
+        bins, counts = line_clusters(f, chosen)
+        at = np.searchsorted(column, bins)  # each unit's column (the lines are sorted)
+        near = np.abs(bins[:, None] - bins[None, :]) <= 2 * FLOOR_BINS + 1  # floors that share bins
+        np.fill_diagonal(near, False)
+        shared = float(np.sum(np.where(near, floors[np.ix_(at, at)], 0.0) * np.outer(counts, counts)))
+        extra = n_channels * max(shared, 0.0)
+        shift = n_channels * float(np.sum(counts * (mean_floor[at] - mean_floor.mean())))
+        return shift + pooled_sum_quantile(pool, np.tile(counts, n_channels), q, extra_variance=extra)
 
     whole = {loc: threshold(np.asarray(families[loc])) for loc in LOCATIONS}
     own = {loc: threshold(np.asarray(families[loc])[masks[loc]]) for loc in LOCATIONS}
     return whole, own
 
 
-def cluster_counts(f: np.ndarray, lines: np.ndarray) -> np.ndarray:
-    """The lines of a family grouped into independent units: how many lines each unit holds, the
-    lines of a unit within ``CLUSTER_BINS`` bins of the next (their Hann lobes share DFT bins; the
-    same line met twice is at 0 bins).
+def line_clusters(f: np.ndarray, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lines of a family grouped into independent units: each unit's first bin and how many
+    lines it holds, the lines of a unit within ``CLUSTER_BINS`` bins of the next (their Hann lobes
+    share DFT bins; the same line met twice is at 0 bins).
 
     Examples
     --------
     >>> f = np.arange(1000.0)
-    >>> cluster_counts(f, np.array([100.0, 300.0, 100.0, 303.0, 600.0])).tolist()
-    [2, 2, 1]
+    >>> bins, counts = line_clusters(f, np.array([100.0, 300.0, 100.0, 303.0, 600.0]))
+    >>> bins.tolist(), counts.tolist()
+    ([100, 300, 600], [2, 2, 1])
     """
     b = np.sort(line_bins(f, np.asarray(lines, dtype=float)))
     starts = np.flatnonzero(np.r_[True, np.diff(b) > CLUSTER_BINS])
-    return np.diff(np.r_[starts, b.size])
+    return b[starts], np.diff(np.r_[starts, b.size])
 
 
-def pooled_sum_quantile(values: np.ndarray, counts: np.ndarray, q: float, step: float = GRID_STEP) -> float:
-    """The ``q`` quantile of ``Σ_j counts_j · R_j``, the ``R_j`` independent, each distributed as
-    the sample ``values`` (non-negative): the sample's histogram on a grid of ``step``, scaled by
-    each count and convolved (scipy's FFT).
+def pooled_sum_quantile(
+    values: np.ndarray, counts: np.ndarray, q: float, step: float = GRID_STEP, extra_variance: float = 0.0
+) -> float:
+    """The ``q`` quantile of ``Σ_j counts_j · R_j + G``, the ``R_j`` independent, each distributed
+    as the sample ``values`` (non-negative), and ``G`` an independent zero-mean Gaussian of
+    variance ``extra_variance``: the sample's histogram on a grid of ``step``, scaled by each count
+    and convolved, and the Gaussian's characteristic function applied (scipy's FFT).
 
     Examples
     --------
@@ -232,6 +260,9 @@ def pooled_sum_quantile(values: np.ndarray, counts: np.ndarray, q: float, step: 
     (8.4, 8.4)
     >>> round(pooled_sum_quantile(x, np.array([2]), 0.99), 1), round(float(2 * np.log(100)), 1)
     (9.2, 9.2)
+    >>> z = np.zeros(10)   # a sum that is a Gaussian alone: its 97.5 % point, 1.96 σ
+    >>> round(pooled_sum_quantile(z, np.array([1]), 0.975, extra_variance=4.0), 1)
+    3.9
     """
     from scipy.fft import irfft, next_fast_len, rfft
 
@@ -239,16 +270,20 @@ def pooled_sum_quantile(values: np.ndarray, counts: np.ndarray, q: float, step: 
     c = np.asarray(counts, dtype=int)
     k = np.rint(x / step).astype(int)
     pmf = np.bincount(k) / x.size
-    top = float(np.sum(c) * x.mean() + 40 * math.sqrt(np.sum(c**2) * x.var()) + c.max() * x.max())
-    size = next_fast_len(int(top / step) + 2, real=True)
+    spread = math.sqrt(np.sum(c**2) * x.var() + extra_variance)
+    top = float(np.sum(c) * x.mean() + 40 * spread + c.max() * x.max())
+    below = math.ceil(10 * math.sqrt(extra_variance) / step)  # the Gaussian's room below 0
+    size = next_fast_len(int(top / step) + below + 2, real=True)
     spectrum = np.ones(size // 2 + 1, dtype=complex)
     for m, times in zip(*np.unique(c, return_counts=True), strict=True):
         scaled = np.zeros(size)
         np.add.at(scaled, np.minimum(np.arange(pmf.size) * m, size - 1), pmf)
         spectrum *= rfft(scaled) ** times
-    total = np.clip(irfft(spectrum, size), 0.0, None)
+    if extra_variance > 0:  # room for the Gaussian's spread above the sum's top
+        spectrum *= np.exp(-2 * (np.pi * np.arange(spectrum.size) / (size * step)) ** 2 * extra_variance)
+    total = np.clip(np.roll(irfft(spectrum, size), below), 0.0, None)  # sums below 0 wrapped
     cdf = np.cumsum(total) / total.sum()
-    return float(np.searchsorted(cdf, q) * step)
+    return float((np.searchsorted(cdf, q) - below) * step)
 
 
 def tone_records(
