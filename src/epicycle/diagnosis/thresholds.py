@@ -205,7 +205,9 @@ def pooled_null_thresholds(
         return inf, dict(inf)
     pool = np.concatenate(values) / np.mean(np.concatenate(lobes))  # the ratio estimator
     weights = np.concatenate(weights)
-    floors = np.cov(weights, rowvar=False).reshape(lines.size, lines.size)
+    floors = np.zeros((lines.size, lines.size))  # one record of one channel: no covariance to read
+    if weights.shape[0] > 1:
+        floors = np.cov(weights, rowvar=False).reshape(lines.size, lines.size)
     mean_floor = weights.mean(axis=0)  # each line's: more guarded lines, fewer free bins, higher
     column = line_bins(f, lines)
     q = 1 - settings.false_alarm_rate / len(LOCATIONS)
