@@ -242,7 +242,8 @@ def main() -> None:
         f"{extra}{', tacho' if args.tacho else ', tacholess' if not args.vibration else ''}"
         f"{' (angle from the speed channel)' if args.speed_channel else ''}"
     )
-    print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
+    if n:  # (healthy records only: no localisation to report)
+        print(f"gear-type localisation: {located}/{n} = {100 * located / n:.1f} %   (target ≥ 95 %)")
     print(
         f"severity within ±25 %:  {sized}/{n} = {100 * sized / n:.1f} %   (target ≥ 90 %); "
         f"median |error| {100 * statistics.median(abs(e) for e in errors):.1f} %"
