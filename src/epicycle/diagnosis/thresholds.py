@@ -1,5 +1,9 @@
 """Detection thresholds under "no defect": Monte Carlo on Gaussian noise (white, or shaped like the
-record's own residual spectrum), optionally with the lines a healthy machine carries, gamma fit."""
+record's own residual spectrum), optionally with the lines a healthy machine carries.
+
+On white noise without carried lines (the default null) the threshold is the quantile of the
+statistic's exact sum structure over the Monte Carlo's pooled line values
+(:func:`pooled_sum_quantile`); otherwise a gamma law fitted to the Monte Carlo's sums."""
 
 from __future__ import annotations
 
@@ -9,11 +13,22 @@ from typing import Any
 
 import numpy as np
 
-from epicycle.diagnosis.lines import FLOOR_BINS, LOCATIONS, guard_mask, line_statistics
+from epicycle.diagnosis.lines import (
+    FLOOR_BINS,
+    LOBE_BINS,
+    LOCATIONS,
+    guard_mask,
+    line_bins,
+    line_statistics,
+    lobe_noise,
+    lobe_powers,
+)
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.signal import psd
 
 BATCH = 25  # noise records per batch (memory: BATCH × channels × samples floats)
+CLUSTER_BINS = LOBE_BINS + 1  # lines this close (bins) share raw DFT bins through the Hann lobe
+GRID_STEP = 0.01  # grid of :func:`pooled_sum_quantile`, in units of a line's lobe noise
 SHAPE_BINS = 2 * FLOOR_BINS  # half-width of the running mean of the log PSD in
 # :func:`residual_density`, bins: twice the noise floor's (a line's statistic only sees the
 # spectrum's shape within its floor window; a shape smoothed over less scatters *within* that
@@ -83,10 +98,18 @@ def null_thresholds(
     """Each location's threshold: the (1 − α/3) quantile of its statistic under "no defect".
 
     ``settings.realizations`` noise records of ``n_samples`` at ``fs`` (``n_channels`` channels
-    each, summed as the record's channels are) give the statistic's values; a gamma distribution
-    fitted to them by moments gives the quantile (Bonferroni over the three locations). Returned
-    for the whole family (detection) and for its lines in ``masks`` (location), from the same
-    noise; the guard is that of ``families`` (see :func:`epicycle.diagnosis.lines.guard_mask`).
+    each, summed as the record's channels are) give the statistic's null (Bonferroni over the three
+    locations). Returned for the whole family (detection) and for its lines in ``masks``
+    (location), from the same noise; the guard is that of ``families`` (see
+    :func:`epicycle.diagnosis.lines.guard_mask`).
+
+    On white noise without ``tones`` (the default) the quantile is that of the statistic's sum
+    over its lines (:func:`pooled_null_thresholds`): each line's value drawn from the values of
+    every line of every record, the lines independent but for those sharing DFT bins. The
+    records' 200 sums alone gave a gamma law fitted by moments, whose (1 − α/3) quantile
+    scattered with the Monte Carlo's draw (a location's rate 0.17–1.0 % for a designed 0.33 %, the
+    same for every record of one length, whose noise draw is the same) and sat low on average (a
+    gamma's tail is lighter than the sum's): 1.4 % false alarms per record designed 1 %.
 
     The noise is white unless ``densities`` gives each channel's one-sided PSD on the
     ``rfftfreq(n_samples, 1/fs)`` bins (:func:`residual_density`: the record's own noise
@@ -94,16 +117,22 @@ def null_thresholds(
     ``powers`` of shape (draws, channels, lines) in units of each line's lobe noise (a sinusoid,
     random phase, per line, of that power relative to the Monte Carlo noise:
     :func:`tone_scale`); each noise record takes one draw at random (a bootstrap over healthy
-    baselines, :mod:`epicycle.diagnosis.baselines`). The statistic normalises each line by its local noise
-    floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py --noise``
-    measures the false-alarm rate on pink, red and resonant noise).
+    baselines, :mod:`epicycle.diagnosis.baselines`). With either, each line's null differs (a
+    carried line, a curved noise spectrum), the pooled law does not apply, and the quantile is
+    the gamma law's fitted to the records' sums. The statistic normalises each line by its local
+    noise floor, so the level of the noise does not matter (``benchmarks/bench_mismatch.py
+    --noise`` measures the false-alarm rate on pink, red and resonant noise).
     """
+    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
+    carried = tones is not None and tones[0].size > 0
+    if densities is None and not carried:
+        return pooled_null_thresholds(n_samples, fs, families, ff, resolution, n_channels, settings, masks)
     rng = np.random.default_rng(settings.seed)
     guard = guard_mask(np.fft.rfftfreq(n_samples, 1 / fs), families, ff, resolution)
     whole: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     own: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     t = np.arange(n_samples) / fs
-    if tones is not None and tones[0].size:  # to the Monte Carlo noise's units
+    if carried:  # to the Monte Carlo noise's units
         tones = (tones[0], np.asarray(tones[1]) * tone_scale(tones[0], n_samples, fs, n_channels, densities))
     for start in range(0, settings.realizations, BATCH):
         count = min(BATCH, settings.realizations - start)
@@ -111,17 +140,152 @@ def null_thresholds(
             noise = rng.normal(size=(count, n_channels, n_samples))
         else:
             noise = np.stack([shaped_noise(rng, d, n_samples, fs, count) for d in densities], axis=1)
-        if tones is not None and tones[0].size:
+        if carried:
             noise += tone_records(rng, tones, t, count)
         w, o = null_statistics(noise, fs, families, guard, masks)
         for loc in LOCATIONS:
             whole[loc].append(w[loc])
             own[loc].append(o[loc])
-    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
     return (
         {loc: gamma_quantile(np.concatenate(whole[loc]), q) for loc in LOCATIONS},
         {loc: gamma_quantile(np.concatenate(own[loc]), q) for loc in LOCATIONS},
     )
+
+
+def pooled_null_thresholds(
+    n_samples: int,
+    fs: float,
+    families: dict[str, np.ndarray],
+    ff: dict[str, Any],
+    resolution: float,
+    n_channels: int,
+    settings: DiagnosisSettings,
+    masks: dict[str, np.ndarray],
+) -> tuple[dict[str, float], dict[str, float]]:
+    """:func:`null_thresholds` on white noise: the quantiles of the statistics' sums over pooled
+    line values.
+
+    Under "no defect" a location's statistic is a sum of its lines' noise-normalised lobe powers
+    over the lines and the channels, each line's value ``R_i = a_i·w_i``: its lobe's power over the
+    lobe's expected noise (``2·LOBE_BINS/n`` for unit-variance white noise), ``a_i``, times the
+    expected noise over the floor's estimate of it, ``w_i``. Lines apart by more than
+    ``CLUSTER_BINS`` share no DFT bin of their lobes, so the ``a_i`` are independent; on white noise
+    they have one law, and the ``w_i`` (means of about 74 bins) vary little. The Monte Carlo's
+    records give the law of ``R`` from every line of every record and channel (200 records of 2
+    channels and 48 lines: 19 200 values, against 200 sums for a gamma fit), and a family's sum is
+    convolved from it (:func:`pooled_sum_quantile`); a line met twice in a family (the sun's
+    ``f_m + 3·f_d`` is its ``2·f_m − 3·f_d`` when ``f_m = 6·f_d``) or a cluster of lines sharing
+    bins counts as one value times its lines (comonotone: conservative). Two terms the pooled law
+    leaves out are added from the floors alone: lines within ``2·FLOOR_BINS`` share floor bins, and
+    ``Cov(R_i, R_j) = E[a]²·Cov(w_i, w_j)`` (the lobes independent of each other and of the floors)
+    joins the sum as a Gaussian of that variance (on a 20 s paper-rig record the planet's lines, 28
+    bins apart, add 1.3 to a variance of 14.6; without it a location's rate was 4.6 % for 3.3 %);
+    and each line's mean ``E[w_i]`` (a more guarded floor, fewer bins, a higher mean) shifts the
+    sum from the pooled mean. The values are divided by the pooled mean of ``a`` (a ratio
+    estimator: the Monte Carlo's error on the noise's mean power cancels; the thresholds of 10
+    Monte Carlo draws then scatter ±0.4 % instead of ±3 %).
+    """
+    rng = np.random.default_rng(settings.seed)
+    f = np.fft.rfftfreq(n_samples, 1 / fs)
+    guard = guard_mask(f, families, ff, resolution)
+    present = [v for v in families.values() if np.size(v)]
+    lines = np.unique(np.concatenate(present)) if present else np.zeros(0)
+    expected = 2 * LOBE_BINS / n_samples  # a lobe's noise power for unit-variance white noise
+    values, lobes, weights = [], [], []
+    for start in range(0, settings.realizations if lines.size else 0, BATCH):
+        count = min(BATCH, settings.realizations - start)
+        _, p = psd(rng.normal(size=(count, n_channels, n_samples)), fs)
+        noise = np.maximum(lobe_noise(f, p, lines, guard), 1e-300).reshape(-1, lines.size)
+        lobe = lobe_powers(f, p, lines).reshape(-1, lines.size)
+        values.append(lobe / noise)  # the line statistics (line_statistics)
+        lobes.append(lobe / expected)
+        weights.append(expected / noise)  # the floors' part of each value, 1 on average
+    if not values:
+        inf = dict.fromkeys(LOCATIONS, math.inf)
+        return inf, dict(inf)
+    pool = np.concatenate(values) / np.mean(np.concatenate(lobes))  # the ratio estimator
+    weights = np.concatenate(weights)
+    floors = np.zeros((lines.size, lines.size))  # one record of one channel: no covariance to read
+    if weights.shape[0] > 1:
+        floors = np.cov(weights, rowvar=False).reshape(lines.size, lines.size)
+    mean_floor = weights.mean(axis=0)  # each line's: more guarded lines, fewer free bins, higher
+    column = line_bins(f, lines)
+    q = 1 - settings.false_alarm_rate / len(LOCATIONS)
+
+    def threshold(chosen: np.ndarray) -> float:
+        if not np.size(chosen):
+            return math.inf
+        bins, counts = line_clusters(f, chosen)
+        at = np.searchsorted(column, bins)  # each unit's column (the lines are sorted)
+        near = np.abs(bins[:, None] - bins[None, :]) <= 2 * FLOOR_BINS + 1  # floors that share bins
+        np.fill_diagonal(near, False)
+        shared = float(np.sum(np.where(near, floors[np.ix_(at, at)], 0.0) * np.outer(counts, counts)))
+        extra = n_channels * max(shared, 0.0)
+        shift = n_channels * float(np.sum(counts * (mean_floor[at] - mean_floor.mean())))
+        return shift + pooled_sum_quantile(pool, np.tile(counts, n_channels), q, extra_variance=extra)
+
+    whole = {loc: threshold(np.asarray(families[loc])) for loc in LOCATIONS}
+    own = {loc: threshold(np.asarray(families[loc])[masks[loc]]) for loc in LOCATIONS}
+    return whole, own
+
+
+def line_clusters(f: np.ndarray, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lines of a family grouped into independent units: each unit's first bin and how many
+    lines it holds, the lines of a unit within ``CLUSTER_BINS`` bins of the next (their Hann lobes
+    share DFT bins; the same line met twice is at 0 bins).
+
+    Examples
+    --------
+    >>> f = np.arange(1000.0)
+    >>> bins, counts = line_clusters(f, np.array([100.0, 300.0, 100.0, 303.0, 600.0]))
+    >>> bins.tolist(), counts.tolist()
+    ([100, 300, 600], [2, 2, 1])
+    """
+    b = np.sort(line_bins(f, np.asarray(lines, dtype=float)))
+    starts = np.flatnonzero(np.r_[True, np.diff(b) > CLUSTER_BINS])
+    return b[starts], np.diff(np.r_[starts, b.size])
+
+
+def pooled_sum_quantile(
+    values: np.ndarray, counts: np.ndarray, q: float, step: float = GRID_STEP, extra_variance: float = 0.0
+) -> float:
+    """The ``q`` quantile of ``Σ_j counts_j · R_j + G``, the ``R_j`` independent, each distributed
+    as the sample ``values`` (non-negative), and ``G`` an independent zero-mean Gaussian of
+    variance ``extra_variance``: the sample's histogram on a grid of ``step``, scaled by each count
+    and convolved, and the Gaussian's characteristic function applied (scipy's FFT).
+
+    Examples
+    --------
+    >>> from scipy.stats import gamma
+    >>> x = np.random.default_rng(0).exponential(size=200_000)
+    >>> round(pooled_sum_quantile(x, np.array([1, 1, 1]), 0.99), 1), round(float(gamma.ppf(0.99, 3)), 1)
+    (8.4, 8.4)
+    >>> round(pooled_sum_quantile(x, np.array([2]), 0.99), 1), round(float(2 * np.log(100)), 1)
+    (9.2, 9.2)
+    >>> z = np.zeros(10)   # a sum that is a Gaussian alone: its 97.5 % point, 1.96 σ
+    >>> round(pooled_sum_quantile(z, np.array([1]), 0.975, extra_variance=4.0), 1)
+    3.9
+    """
+    from scipy.fft import irfft, next_fast_len, rfft
+
+    x = np.asarray(values, dtype=float).ravel()
+    c = np.asarray(counts, dtype=int)
+    k = np.rint(x / step).astype(int)
+    pmf = np.bincount(k) / x.size
+    spread = math.sqrt(np.sum(c**2) * x.var() + extra_variance)
+    top = float(np.sum(c) * x.mean() + 40 * spread + c.max() * x.max())
+    below = math.ceil(10 * math.sqrt(extra_variance) / step)  # the Gaussian's room below 0
+    size = next_fast_len(int(top / step) + below + 2, real=True)
+    spectrum = np.ones(size // 2 + 1, dtype=complex)
+    for m, times in zip(*np.unique(c, return_counts=True), strict=True):
+        scaled = np.zeros(size)
+        np.add.at(scaled, np.minimum(np.arange(pmf.size) * m, size - 1), pmf)
+        spectrum *= rfft(scaled) ** times
+    if extra_variance > 0:  # room for the Gaussian's spread above the sum's top
+        spectrum *= np.exp(-2 * (np.pi * np.arange(spectrum.size) / (size * step)) ** 2 * extra_variance)
+    total = np.clip(np.roll(irfft(spectrum, size), below), 0.0, None)  # sums below 0 wrapped
+    cdf = np.cumsum(total) / total.sum()
+    return float((np.searchsorted(cdf, q) - below) * step)
 
 
 def tone_records(
