@@ -367,11 +367,11 @@ def assess(
     if measured_low > 0 and at_d1[:, low].sum() > 0:
         ratio = math.sqrt(measured_low / at_d1[:, low].sum())
         areas = [spall_area(d1, REFERENCE_WIDTH_DEG / 360 * z, pitch) * ratio, reference]
-        if loss is not None and loss < ceiling and "crack" in runs:
+        if loss is not None and loss < ceiling and "crack" in runs and nominal[:, low].sum() > 0:
             l1, a_c = runs["crack"]
             # the crack's run is of the nominal run's kind: its low-line power times the fit
             # run's over the nominal's (at the fitted depth, ∝ depth² on those lines)
-            to_fit = at_d1[:, low].sum() * (depth / d1) ** 2 / max(float(nominal[:, low].sum()), 1e-300)
+            to_fit = at_d1[:, low].sum() * (depth / d1) ** 2 / float(nominal[:, low].sum())
             c_low = float(_line_excess_of(a_c, lines)[:, low].sum()) * to_fit
             if c_low > 0:
                 first = crack_area(
