@@ -53,7 +53,7 @@ import numpy as np
 from epicycle.diagnosis.lines import LOCATIONS, guard_mask, line_bins, noise_floors
 from epicycle.diagnosis.settings import DiagnosisSettings
 from epicycle.diagnosis.stator import STATOR_SIGNAL
-from epicycle.diagnosis.thresholds import BATCH, residual_density, shaped_noise, tone_records, tone_scale
+from epicycle.diagnosis.thresholds import null_noise, residual_density
 from epicycle.signal import psd
 
 WEIGHTED = ("planet",)  # the locations whose stator statistic is weighted
@@ -231,26 +231,14 @@ def weighted_null_thresholds(
     the (1 − α/3) quantile (:func:`skewed_quantile`) of their weighted statistics
     (:func:`weighted_statistics`, the record's ``weights`` of shape (channels, lines)) on
     ``settings.realizations`` noise records of ``n_samples`` at ``fs``, drawn as
-    :func:`epicycle.diagnosis.thresholds.null_thresholds` draws them: white, or of the channels'
-    ``densities``, with the carried lines ``tones`` added.
+    :func:`epicycle.diagnosis.thresholds.null_noise` draws them for the other locations: white,
+    or of the channels' ``densities``, with the carried lines ``tones`` added.
     """
     n_channels = next(iter(weights.values())).shape[0]
-    rng = np.random.default_rng(settings.seed)
     guard = guard_mask(np.fft.rfftfreq(n_samples, 1 / fs), families, ff, resolution)
     whole: dict[str, list[np.ndarray]] = {loc: [] for loc in weights}
     own: dict[str, list[np.ndarray]] = {loc: [] for loc in weights}
-    t = np.arange(n_samples) / fs
-    carried = tones is not None and tones[0].size > 0
-    if carried:  # to the Monte Carlo noise's units
-        tones = (tones[0], np.asarray(tones[1]) * tone_scale(tones[0], n_samples, fs, n_channels, densities))
-    for start in range(0, settings.realizations, BATCH):
-        count = min(BATCH, settings.realizations - start)
-        if densities is None:
-            noise = rng.normal(size=(count, n_channels, n_samples))
-        else:
-            noise = np.stack([shaped_noise(rng, d, n_samples, fs, count) for d in densities], axis=1)
-        if carried:
-            noise += tone_records(rng, tones, t, count)
+    for noise in null_noise(n_samples, fs, n_channels, settings, densities, tones):
         f, p = psd(noise, fs)
         for loc, w in weights.items():
             line = weighted_statistics(f, p, families[loc], guard, w)  # (records, channels, lines)

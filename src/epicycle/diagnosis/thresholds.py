@@ -8,7 +8,7 @@ statistic's exact sum structure over the Monte Carlo's pooled line values
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -127,11 +127,43 @@ def null_thresholds(
     carried = tones is not None and tones[0].size > 0
     if densities is None and not carried:
         return pooled_null_thresholds(n_samples, fs, families, ff, resolution, n_channels, settings, masks)
-    rng = np.random.default_rng(settings.seed)
     guard = guard_mask(np.fft.rfftfreq(n_samples, 1 / fs), families, ff, resolution)
     whole: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
     own: dict[str, list[np.ndarray]] = {loc: [] for loc in LOCATIONS}
+    for noise in null_noise(n_samples, fs, n_channels, settings, densities, tones):
+        w, o = null_statistics(noise, fs, families, guard, masks)
+        for loc in LOCATIONS:
+            whole[loc].append(w[loc])
+            own[loc].append(o[loc])
+    return (
+        {loc: gamma_quantile(np.concatenate(whole[loc]), q) for loc in LOCATIONS},
+        {loc: gamma_quantile(np.concatenate(own[loc]), q) for loc in LOCATIONS},
+    )
+
+
+def null_noise(
+    n_samples: int,
+    fs: float,
+    n_channels: int,
+    settings: DiagnosisSettings,
+    densities: Sequence[np.ndarray] | None = None,
+    tones: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Iterator[np.ndarray]:
+    """The Monte Carlo noise records of :func:`null_thresholds`, ``BATCH`` at a time, shape
+    (records, channels, samples): ``settings.realizations`` of them from ``settings.seed``, white
+    or of the channels' ``densities``, with the carried lines ``tones`` added (powers in units
+    of each line's lobe noise, brought to the noise's units by :func:`tone_scale`). The same
+    arguments give the same records, so that a second statistic can be read on the same null.
+
+    Examples
+    --------
+    >>> s = DiagnosisSettings(realizations=30, seed=1)
+    >>> [b.shape for b in null_noise(64, 100.0, 2, s)]
+    [(25, 2, 64), (5, 2, 64)]
+    """
+    rng = np.random.default_rng(settings.seed)
     t = np.arange(n_samples) / fs
+    carried = tones is not None and tones[0].size > 0
     if carried:  # to the Monte Carlo noise's units
         tones = (tones[0], np.asarray(tones[1]) * tone_scale(tones[0], n_samples, fs, n_channels, densities))
     for start in range(0, settings.realizations, BATCH):
@@ -142,14 +174,7 @@ def null_thresholds(
             noise = np.stack([shaped_noise(rng, d, n_samples, fs, count) for d in densities], axis=1)
         if carried:
             noise += tone_records(rng, tones, t, count)
-        w, o = null_statistics(noise, fs, families, guard, masks)
-        for loc in LOCATIONS:
-            whole[loc].append(w[loc])
-            own[loc].append(o[loc])
-    return (
-        {loc: gamma_quantile(np.concatenate(whole[loc]), q) for loc in LOCATIONS},
-        {loc: gamma_quantile(np.concatenate(own[loc]), q) for loc in LOCATIONS},
-    )
+        yield noise
 
 
 def pooled_null_thresholds(
