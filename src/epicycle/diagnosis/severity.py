@@ -17,6 +17,7 @@ from epicycle.diagnosis.uncertainty import (
     assess,
     crack_width_periods,
     perturbations,
+    sized_excess,
     static_mesh_deflection,
 )
 from epicycle.dynamics.machines import operating_point
@@ -172,6 +173,32 @@ def fit_size(
     return size
 
 
+def secant_depth(first: tuple[float, float], second: tuple[float, float], measured: float) -> float:
+    """The depth whose power is ``measured`` on the power law through two runs, (depth, power)
+    each: ``d₂·(measured/P₂)^(1/p)``, ``p = log(P₂/P₁)/log(d₂/d₁)`` clipped to [0.5, 8]
+    (:func:`fit_size`'s step).
+
+    The model is not linear in a spall's depth even without tooth separation: the defect moves the
+    gears' angles, and the mesh stiffness follows the angles. On the paper rig the defect's
+    motor-current signal of a 20 µm ring spall departs by 1.8 % RMS from 20/3.6 times that of a
+    3.6 µm spall, at any solver tolerance and all along the run; its power is 3.4 % lower. One step
+    from the fit's first depth (power ∝ depth² taken) put 20–30 µm ring spalls 1.4–2.3 % low and a
+    25 µm planet spall 1 % low; with this second step, 0.0–0.1 % and 0.2 %.
+
+    Examples
+    --------
+    >>> round(secant_depth((1.0, 1.0), (3.0, 9.0), 16.0), 9)      # power ∝ depth²
+    4.0
+    >>> round(secant_depth((1.0, 1.0), (4.0, 8.0), 8.0 * 1.5**1.5), 9)   # ∝ depth^1.5
+    6.0
+    """
+    (d1, p1), (d2, p2) = first, second
+    if not (p1 > 0 and p2 > 0) or d1 == d2:
+        return d2
+    slope = min(max(math.log(p2 / p1) / math.log(d2 / d1), 0.5), 8.0)
+    return d2 * (measured / p2) ** (1 / slope)
+
+
 def severity(
     recording,
     at_speed,
@@ -192,8 +219,10 @@ def severity(
     ``recording`` is in the carrier-angle domain of ``frame``
     (:class:`epicycle.diagnosis.angle.AngleFrame`); the model runs (``duration`` s at ``fs``,
     channels ``chans``, at the record's mean speed) are brought to the same domain and analysed
-    with the record's families from ``analysis``. In a linear mesh (no tooth separation, no backlash) the
-    spall's power is ∝ depth², and one run gives the depth; otherwise :func:`fit_size` iterates.
+    with the record's families from ``analysis``. In a linear mesh (no tooth separation, no
+    backlash) the spall's power is nearly ∝ depth²: one run gives a first depth, and a second run
+    there corrects it (:func:`secant_depth`) beside the model-form runs; otherwise
+    :func:`fit_size` iterates.
     The model-form runs (:func:`epicycle.diagnosis.uncertainty.perturbations`, and the nominal
     model they are compared with) are shorter: ``SENSITIVITY_PERIODS`` of the located defect's
     period after ``SETTLING_PERIODS`` (at least 5.5 periods of the lowest defect frequency, at
@@ -207,7 +236,7 @@ def severity(
     ``early``: ``(location, future)``, the fit's first run (:func:`first_fit_run`) started before
     for a guessed location; used when the guess is ``location``.
     """
-    measured = analysis.excess[location]
+    measured = float(sized_excess(analysis, location).sum())
     if measured <= 0:
         return None
     given = {
@@ -227,7 +256,7 @@ def severity(
             record = fit_run(equivalent_spall(at_speed, location, depth), duration, fs, chans, along)
         fitted = analyse(frame.record(record), at_speed, settings, analysis.carrier_hz, **given)
         runs["spall"] = (depth, fitted)
-        return fitted.excess[location]
+        return float(sized_excess(fitted, location).sum())
 
     linear = not (at_speed.mesh.tooth_separation or at_speed.mesh.backlash > 0)
     # the analysis reads orders of the carrier: its frequencies × the carrier frequency are Hz
@@ -242,10 +271,12 @@ def severity(
     depth = fit_size(spall, measured, start, math.inf, 1 if linear else FIT_ITERATIONS)
     if depth is None:
         return None
+    # the one step's depth, where the model-form runs go, and the first run's power
+    step, at_start = depth, float(sized_excess(runs["spall"][1], location).sum())
     mesh = "ring" if location == "ring" else "sun"
     gs = at_speed.gear_set
     teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[location]
-    first = (
+    first_loss = (
         depth
         * (10.0 / 360 * teeth)
         / (static_mesh_deflection(at_speed, mesh) * crack_width_periods(at_speed, location, mesh))
@@ -253,20 +284,25 @@ def severity(
 
     def crack(loss: float) -> float:
         runs["crack"] = (loss, short(equivalent_crack(at_speed, location, loss)))
-        return runs["crack"][1].excess[location]
+        return float(sized_excess(runs["crack"][1], location).sum())
 
     # the solver and the kernel release the GIL: on two cores the runs go side by side
     with ThreadPoolExecutor(max_workers=2) as pool:
-        nominal = equivalent_spall(at_speed, location, depth)
+        # a linear mesh's one step, corrected by a second run at its depth, first in the queue
+        second = pool.submit(spall, step) if linear and step != start else None
+        nominal = equivalent_spall(at_speed, location, step)
         configs = [nominal] + [nominal.with_overrides(o) for _, o, _ in perturbations(at_speed)]
         varied_runs = [pool.submit(short, config) for config in configs]
+        if second is not None:
+            depth = secant_depth((start, at_start), (step, second.result()), measured)
         # the equivalent crack: the loss whose run of the model-form runs' kind carries the power
-        # of the nominal one (the fitted spall), from the loss whose first-order TE area is the
-        # spall's (CRACK_ITERATIONS runs; as the record's speed varies, crack and spall on one
-        # gear are taken to follow the profile alike)
-        target = varied_runs[0].result().excess[location]
+        # of the fitted spall (the nominal run's, scaled from its depth), from the loss whose
+        # first-order TE area is the spall's (CRACK_ITERATIONS runs; as the record's speed
+        # varies, crack and spall on one gear are taken to follow the profile alike)
+        target = float(sized_excess(varied_runs[0].result(), location).sum()) * (depth / step) ** 2
         loss = None  # a nominal run with no excess on the family: no crack to match it
         if target > 0:
-            loss = fit_size(crack, target, min(max(first, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
+            loss = fit_size(crack, target, min(max(first_loss, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
         varied = [run.result() for run in varied_runs]
+    runs["nominal"] = (step, varied[0])
     return assess(analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS)
