@@ -66,7 +66,12 @@ from epicycle.diagnosis.severity import (  # noqa: E402
     fit_size,
     simulated_recording,
 )
-from epicycle.diagnosis.uncertainty import REFERENCE_WIDTH_DEG, base_pitch, spall_area  # noqa: E402
+from epicycle.diagnosis.uncertainty import (  # noqa: E402
+    REFERENCE_WIDTH_DEG,
+    base_pitch,
+    sized_excess,
+    spall_area,
+)
 from epicycle.gears.kinematics import fault_frequencies  # noqa: E402
 from epicycle.io import Recording  # noqa: E402
 
@@ -177,7 +182,8 @@ def noisy_record(rng, res, base, args) -> Recording:
 
 def equivalent_truth(machine, truth, res, rec) -> float | None:
     """The depth of the 10° spall that gives, in the real ``machine`` and without noise, the excess
-    power its real defect gives (the families and speed of the diagnosis ``res``)."""
+    power its real defect gives (the families and speed of the diagnosis ``res``; the floors of the
+    severity fit, :func:`epicycle.diagnosis.uncertainty.sized_excess`)."""
     gs = machine.gear_set
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, res.carrier_hz)
     duration = max(40 / min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS), 2.0)
@@ -192,7 +198,7 @@ def equivalent_truth(machine, truth, res, rec) -> float | None:
         r = simulated_recording(config, duration, fs, list(CHANNELS))
         r = angle_frame(machine, settings, r.carrier_angle, r.fs).record(r)
         given = {"thresholds": dict.fromkeys(LOCATIONS, 1.0), "families": families}
-        return analyse(r, machine, settings, 1.0, **given).excess[loc]
+        return float(sized_excess(analyse(r, machine, settings, 1.0, **given), loc).sum())
 
     measured = excess(at_speed.with_defects(truth["defect"]))
 
