@@ -293,16 +293,18 @@ def severity(
         nominal = equivalent_spall(at_speed, location, step)
         configs = [nominal] + [nominal.with_overrides(o) for _, o, _ in perturbations(at_speed)]
         varied_runs = [pool.submit(short, config) for config in configs]
-        if second is not None:
-            depth = secant_depth((start, at_start), (step, second.result()), measured)
         # the equivalent crack: the loss whose run of the model-form runs' kind carries the power
-        # of the fitted spall (the nominal run's, scaled from its depth), from the loss whose
-        # first-order TE area is the spall's (CRACK_ITERATIONS runs; as the record's speed
-        # varies, crack and spall on one gear are taken to follow the profile alike)
-        target = float(sized_excess(varied_runs[0].result(), location).sum()) * (depth / step) ** 2
+        # of the nominal one (the spall at the step's depth), from the loss whose first-order TE
+        # area is the spall's (CRACK_ITERATIONS runs, in this thread beside the pool's; as the
+        # record's speed varies, crack and spall on one gear are taken to follow the profile
+        # alike); then moved with the second step's depth, to first order
+        target = float(sized_excess(varied_runs[0].result(), location).sum())
         loss = None  # a nominal run with no excess on the family: no crack to match it
         if target > 0:
             loss = fit_size(crack, target, min(max(first_loss, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
+        if second is not None:
+            depth = secant_depth((start, at_start), (step, second.result()), measured)
+            loss = None if loss is None else min(loss * depth / step, MAX_CRACK_LOSS)
         varied = [run.result() for run in varied_runs]
     runs["nominal"] = (step, varied[0])
     return assess(analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS)
