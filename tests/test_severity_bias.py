@@ -16,9 +16,8 @@ from epicycle.diagnosis import DiagnosisSettings, diagnose
 from epicycle.io import Recording
 
 
-@pytest.fixture(scope="module")
-def paper():
-    return load_preset("paper", {"solver.initial_state": "operating_point"})
+def preset(name: str):
+    return load_preset(name, {"solver.initial_state": "operating_point"})
 
 
 def clean(run) -> Recording:
@@ -27,25 +26,31 @@ def clean(run) -> Recording:
     ch = {
         k: run[k] + 1e-4 * np.std(run[k]) * rng.normal(size=run[k].size)
         for k in ("motor_current", "generator_current")
+        if k in run.channels
     }
     return Recording("clean", run.fs, ch, None)
 
 
 @pytest.mark.parametrize(
-    ("defect", "duration", "fit_s"),
+    ("name", "defect", "duration", "fit_s"),
     [
         # fit runs of 14 s on a 40 s record: their ±40-bin floors (±2.9 Hz) reach the planet's
         # neighbouring comb lines (1.39 Hz apart), the record's (±1.0 Hz) do not (measured: 9.9 %
         # deep before the sizing guard, −0.02 % with it)
-        (Spall(gear="planet", planet=2, tooth=3, depth=25e-6), 40.0, 14.0),
+        ("paper", Spall(gear="planet", planet=2, tooth=3, depth=25e-6), 40.0, 14.0),
         # a 30 µm ring spall, 8× the fit's first depth: the power is not ∝ depth² (measured with
         # one step: 2.4 % shallow; with the second step: −0.01 %)
-        (Spall(gear="ring", tooth=3, depth=30e-6), 30.0, None),
+        ("paper", Spall(gear="ring", tooth=3, depth=30e-6), 30.0, None),
+        # a sequentially phased ring (lines at multiples of 3 carrier orders): a guard of every
+        # l·f_m ± k·f_d left no floor bins (measured: this record 2.5 % shallow; 33 and 55 µm
+        # spalls of bench_diagnosis.py at 20 dB sized 2.5 and 1.2 µm)
+        ("nrel-5mw", Spall(gear="ring", tooth=3, depth=40e-6), 30.0, None),
     ],
 )
-def test_fit_finds_the_true_depth_of_a_noise_free_record(paper, defect, duration, fit_s):
-    run = simulate(paper.with_defects(defect), duration, 5000.0)
-    res = diagnose(clean(run), paper, settings=DiagnosisSettings(severity_duration=fit_s))
+def test_fit_finds_the_true_depth_of_a_noise_free_record(name, defect, duration, fit_s):
+    config = preset(name)
+    run = simulate(config.with_defects(defect), duration, 5000.0)
+    res = diagnose(clean(run), config, settings=DiagnosisSettings(severity_duration=fit_s))
     assert res.location == defect.gear
     assert res.severity == pytest.approx(defect.depth, rel=0.005)
     lo, hi = res.severity_interval

@@ -330,8 +330,8 @@ def debiased(value: float, factors: tuple[float, float, float]) -> tuple[float, 
 
 def sizing_guard(a: LineAnalysis, location: str) -> np.ndarray:
     """The bins the sizing's noise floors leave out: the analysis's guard (family lines, mesh
-    harmonics) and every line the defect of ``location`` puts on the shafts, ±3 bins: its whole
-    comb ``k·f_d`` and the mesh harmonics' ``l·f_m ± k·f_d`` (l ≤ 7), in or out of the family.
+    harmonics) and every line of the located defect's comb, ±3 bins: each family line continued
+    at the defect frequency ``f_d`` over the band (:func:`comb_mask`), in or out of the family.
 
     The detection's floors guard only the family. A floor window (±40 bins) that reaches the
     defect's other lines takes some of their power for noise, and how much depends on the
@@ -344,26 +344,34 @@ def sizing_guard(a: LineAnalysis, location: str) -> np.ndarray:
 
     f = next(iter(a.spectra.values()))[0]
     f_d = a.frequencies[DEFECT_FREQUENCY[location]]
-    return a.guard() | comb_mask(f, f_d, a.frequencies["mesh"], a.resolution)
+    return a.guard() | comb_mask(f, a.families[location], f_d, a.resolution)
 
 
-def comb_mask(f: np.ndarray, f_d: float, f_m: float, resolution: float) -> np.ndarray:
-    """The bins of ``f`` within 3 bins (``resolution``) of a line ``l·f_m + k·f_d`` (l = 0…7, k any
-    integer), the lines being positive.
+def comb_mask(f: np.ndarray, lines: np.ndarray, f_d: float, resolution: float) -> np.ndarray:
+    """The bins of ``f`` within 3 bins (``resolution``) of a line ``x + k·f_d`` (``x`` in
+    ``lines``, k any integer), in the band of ``f``. A defect's lines repeat at its frequency: a
+    family (its first harmonics and the sidebands of the first mesh harmonics,
+    :func:`epicycle.diagnosis.lines.phased_orders`) so continued marks the rest of its comb, and
+    only that (a sequentially phased ring defect's lines are the multiples of N carrier orders,
+    not every ``l·f_m ± k·f_d``).
 
     Examples
     --------
     >>> f = np.arange(0.0, 5.0, 0.1)
-    >>> [round(float(x), 1) for x in f[comb_mask(f, 2.0, 10.0, 0.1)]]
+    >>> [round(float(x), 1) for x in f[comb_mask(f, np.array([2.0]), 2.0, 0.1)]]
     [1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 3.7, 3.8, 3.9, 4.0, 4.1, 4.2, 4.3]
     """
-    k = np.arange(-math.ceil((7 * f_m + f[-1]) / f_d), math.ceil(f[-1] / f_d) + 1)
-    marks = (np.arange(8)[:, None] * f_m + k[None, :] * f_d).ravel()
-    marks = np.sort(marks[(marks > 0) & (marks <= f[-1] + 3 * resolution)])
+    top = f[-1] + 3 * resolution
+    if lines.size == 0 or not f_d > 0:
+        return np.zeros(f.size, dtype=bool)
+    k = np.arange(-math.ceil(float(lines.max()) / f_d), math.ceil(top / f_d) + 1)
+    marks = np.unique((lines[:, None] + k[None, :] * f_d).ravel())
+    marks = marks[(marks > 0) & (marks <= top)]  # sorted
+    if marks.size == 0:
+        return np.zeros(f.size, dtype=bool)
     i = np.searchsorted(marks, f)
-    below = np.abs(f - marks[np.clip(i - 1, 0, marks.size - 1)])
-    above = np.abs(marks[np.clip(i, 0, marks.size - 1)] - f)
-    return np.minimum(below, above) <= 3 * resolution + 1e-12
+    left, right = marks[np.clip(i - 1, 0, marks.size - 1)], marks[np.clip(i, 0, marks.size - 1)]
+    return np.minimum(np.abs(f - left), np.abs(right - f)) <= 3 * resolution + 1e-12
 
 
 def sized_excess(a: LineAnalysis, location: str) -> np.ndarray:
