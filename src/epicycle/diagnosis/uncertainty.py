@@ -269,17 +269,13 @@ def line_excess(spectra, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
 
 def noise_spread(
     analysis: LineAnalysis, location: str, model_lines: np.ndarray, low: np.ndarray, seed: int
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """What the record's noise does to a size estimated as √(excess), for the whole family and
-    for its low lines ``low``: the factors (median, 2.5 %, 97.5 % quantiles) by which the noise
-    multiplies the estimate. ``NOISE_DRAWS`` copies of the record made of the model's lines
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Relative 95 % noise intervals of a size estimated as √(excess), for the whole family and for
+    its low lines ``low``: ``NOISE_DRAWS`` copies of the record made of the model's lines
     (``model_lines``, power per channel and line) as sinusoids at the family's frequencies plus
     Gaussian noise of each record channel's own noise spectrum (its local floors, which leave the
-    lines out) are analysed as the record is, and √(excess) taken over that of the sinusoids alone.
-
-    The median is not 1: each line's excess is floored at 0, so the noise raises the summed excess
-    of weak lines (20 µm planet spalls on the paper rig at 20 dB, fitted to convergence: +1.8 % in
-    depth on average, against +0.2 % at 60 dB)."""
+    lines out), analysed as the record is; the 2.5 % and 97.5 % quantiles of √(excess / mean), each
+    widened to include 1."""
     rng = np.random.default_rng(seed)
     lines = analysis.families[location]
     rate, n = analysis.rate, analysis.n
@@ -287,45 +283,22 @@ def noise_spread(
     t = np.arange(n) / rate
     total = np.zeros(NOISE_DRAWS)
     low_total = np.zeros(NOISE_DRAWS)
-    reference = np.zeros(2)  # the sinusoids' own excess, whole family and low lines
     for (f, p), powers in zip(analysis.spectra.values(), model_lines, strict=True):
         phases = rng.uniform(0, 2 * math.pi, lines.size)
         clean = np.sqrt(2 * powers) @ np.cos(2 * math.pi * np.outer(lines, t) + phases[:, None])
         floor = noise_floors(f, p, f, guard)
-        fx, px = psd(np.vstack([clean, clean + shaped_noise(rng, floor, n, rate, NOISE_DRAWS)]), rate)
+        x = clean + shaped_noise(rng, floor, n, rate, NOISE_DRAWS)
+        fx, px = psd(x, rate)
         ex = np.clip(lobe_powers(fx, px, lines) - lobe_noise(fx, px, lines, guard), 0, None)
-        reference += ex[0].sum(), ex[0, low].sum()
-        total += ex[1:].sum(axis=-1)
-        low_total += ex[1:, low].sum(axis=-1)
+        total += ex.sum(axis=-1)
+        low_total += ex[:, low].sum(axis=-1)
 
-    def factors(values: np.ndarray, ref: float) -> tuple[float, float, float]:
-        r = np.sqrt(values / max(ref, 1e-300))
-        mid, lo, hi = np.quantile(r, [0.5, 0.025, 0.975])
-        return float(mid), float(lo), float(hi)
+    def rel(values: np.ndarray) -> tuple[float, float]:
+        r = np.sqrt(values / max(float(np.mean(values)), 1e-300))
+        lo, hi = np.quantile(r, [0.025, 0.975])
+        return min(float(lo), 1.0), max(float(hi), 1.0)
 
-    return factors(total, reference[0]), (factors(low_total, reference[1]) if low.any() else (1.0, 1.0, 1.0))
-
-
-def debiased(value: float, factors: tuple[float, float, float]) -> tuple[float, tuple[float, float]]:
-    """A size estimated as ``value`` whose noise multiplies it by ``factors`` (median, 2.5 %,
-    97.5 %: :func:`noise_spread`): the size corrected by the median and its relative noise
-    interval (low, high: the truth lies in ``[value/q97.5, value/q2.5]``), widened to include the
-    corrected size. When the noise may take all the power (a 2.5 % quantile of 0), the size is
-    left as it is and its interval reaches 0.
-
-    Examples
-    --------
-    >>> v, (lo, hi) = debiased(10.0, (1.02, 0.95, 1.10))
-    >>> round(v, 4), round(lo * v, 4), round(hi * v, 4)
-    (9.8039, 9.0909, 10.5263)
-    >>> debiased(10.0, (0.5, 0.0, 1.5))
-    (10.0, (0.0, 3.0))
-    """
-    mid, q_lo, q_hi = factors
-    if not (mid > 0 and q_lo > 0):  # the noise alone may explain the power: 0 is the low end
-        return value, (0.0, max(q_hi / mid if mid > 0 else 1.0, 1.0))
-    corrected = value / mid
-    return corrected, (min(mid / q_hi, 1.0), max(mid / q_lo, 1.0))
+    return rel(total), (rel(low_total) if low.any() else (1.0, 1.0))
 
 
 def sizing_guard(a: LineAnalysis, location: str) -> np.ndarray:
@@ -413,12 +386,8 @@ def assess(
     d1, a1 = runs["spall"]
     at_d1 = sized_excess(a1, location)
     model_lines = at_d1 * (depth / d1) ** 2
-    noise_factors, low_factors = noise_spread(analysis, location, model_lines, low, seed)
-    fitted = depth
-    depth, noise = debiased(fitted, noise_factors)
-    noise_low = debiased(1.0, low_factors)[1]
-    # the record's low-line excess, corrected as the depth is for what its noise adds
-    measured_low = float(sized_excess(analysis, location)[:, low].sum()) / low_factors[0] ** 2
+    noise, noise_low = noise_spread(analysis, location, model_lines, low, seed)
+    measured_low = float(sized_excess(analysis, location)[:, low].sum())
     nominal = sized_excess(varied[0], location)
     base = (float(nominal.sum()), float(nominal[:, low].sum()))
     sens: dict[str, float] = {}
@@ -436,8 +405,7 @@ def assess(
     sd, sd_low = math.hypot(sd, fit), math.hypot(sd_low, fit)
     interval = widen(depth, noise, sd / 2)
     crack = None
-    if loss is not None:  # it carries the fitted spall's power: corrected alike, to first order
-        loss = min(loss * depth / fitted, ceiling)
+    if loss is not None:
         crack = (loss, loss * interval[0] / depth, min(loss * interval[1] / depth, ceiling))
     pitch = base_pitch(config)
     z = _teeth(config, location)
@@ -451,7 +419,7 @@ def assess(
             l1, a_c = runs["crack"]
             # the crack's run is of the nominal run's kind: its low-line power times the fit
             # run's over the nominal's (both at the nominal run's depth, ∝ depth² on those lines)
-            at_nominal = runs["nominal"][0] if "nominal" in runs else fitted
+            at_nominal = runs["nominal"][0] if "nominal" in runs else depth
             to_fit = at_d1[:, low].sum() * (at_nominal / d1) ** 2 / float(nominal[:, low].sum())
             c_low = float(sized_excess(a_c, location)[:, low].sum()) * to_fit
             if c_low > 0:
