@@ -201,7 +201,16 @@ class Config(Section):
 
 # ---------------------------------------------------------------------- loading and dumping
 
-PRESETS = ("paper", "paper-literal", "nrel-5mw", "dtu-5mw", "lp99", "nrel-5mw-turbine", "nrel-5mw-pmsg")
+PRESETS = (
+    "paper",
+    "paper-literal",
+    "nrel-5mw",
+    "dtu-5mw",
+    "lp99",
+    "nrel-5mw-turbine",
+    "nrel-5mw-pmsg",
+    "nrel-5mw-turbine-pmsg",
+)
 
 
 def _location(loc: tuple) -> str:
@@ -323,7 +332,7 @@ def _load_dict(text: str, source: str, base_dir: Path | None, depth: int = 0) ->
 
 def load_preset(name: str, overrides: dict[str, Any] | None = None) -> Config:
     """Load a bundled preset (``paper``, ``paper-literal``, ``nrel-5mw``, ``dtu-5mw``, ``lp99``,
-    ``nrel-5mw-turbine``, ``nrel-5mw-pmsg``)."""
+    ``nrel-5mw-turbine``, ``nrel-5mw-pmsg``, ``nrel-5mw-turbine-pmsg``)."""
     data = _load_dict(_preset_text(name), f"preset {name}", None)
     if overrides:
         apply_overrides(data, overrides)

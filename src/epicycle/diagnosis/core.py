@@ -39,6 +39,7 @@ from epicycle.diagnosis.stator_profile import (
     stator_profile_recording,
     stator_torque,
 )
+from epicycle.diagnosis.stator_turbine import mean_carrier_speed, turbine_model_rate
 from epicycle.errors import ConfigError, DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
 
@@ -141,7 +142,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     stator = is_stator_record(full)
     if stator:  # a PMSG's phase currents: Park's vector and its electrical angle
         phases, full = full, stator_record(full, config)  # (checks the phases and the PMSG)
-        config = at_record_load(config, stator_torque(phases, config))  # the record's mean load
+        config = at_record_load(config, stator_torque(phases, config), mean_carrier_speed(full))
     if full.carrier_angle is not None and settings.planet1_angle_deg:
         full = replace(full, carrier_angle=full.carrier_angle - math.radians(settings.planet1_angle_deg))
     currents = {k: v for k, v in full.channels.items() if k != "vibration"}
@@ -175,6 +176,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
     sim_duration = settings.severity_duration or max(SEVERITY_PERIODS / lowest, 2.0)
     sim_fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
+    sim_fs = turbine_model_rate(config, sim_fs)  # a turbine's: whole samples per controller period
     chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
     with_angle = replace(recording, carrier_angle=angle)  # the tacholess angle too: profiles follow it
     sim = (sim_duration, sim_fs, chans)

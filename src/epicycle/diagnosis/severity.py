@@ -110,9 +110,11 @@ def simulated_recording(config, duration: float, fs: float, channels: Sequence[s
 
 def static_deflection(config) -> float:
     """Mesh deflection under the operating point's mesh force, m (the stiffer of sun and ring
-    meshes; at least 0.1 µm): the scale of the first spall depth tried."""
+    meshes; at least 0.1 µm): the scale of the first spall depth tried (a turbine's model with its
+    files read)."""
+    from epicycle.io import read_model_inputs
 
-    op = operating_point(config, build_model(config))
+    op = operating_point(config, build_model(config, read_model_inputs(config) if config.rotor else None))
     return max(abs(op.mesh_force) / min(config.mesh.sun_stiffness, config.mesh.ring_stiffness), 1e-7)
 
 

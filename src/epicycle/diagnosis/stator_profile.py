@@ -58,9 +58,16 @@ def stator_torque(recording, config) -> float:
     return float(1.5 * gen.pole_pairs * gen.flux_linkage * magnitude.mean())
 
 
-def at_record_load(config, torque: float):
+def at_record_load(config, torque: float, carrier_speed: float | None = None):
     """``config`` (a PMSG behind a prescribed rotor torque) at the generator torque ``torque``:
-    the PMSG's demand, and the rotor torque that balances it through the loss-free gears."""
+    the PMSG's demand, and the rotor torque that balances it through the loss-free gears. A
+    turbine with a PMSG (a ``[rotor]``) instead goes to the steady wind whose operating point has
+    that torque and the record's mean ``carrier_speed`` (rad/s), its controller held there
+    (:func:`epicycle.diagnosis.stator_turbine.turbine_at_record`)."""
+    from epicycle.diagnosis.stator_turbine import is_turbine_model, turbine_at_record
+
+    if is_turbine_model(config) and carrier_speed is not None:
+        return turbine_at_record(config, carrier_speed, torque)
     ratio = electrical_turns_per_carrier_turn(config) / config.generator.pole_pairs
     sets = {"generator.torque_demand": float(torque)}
     if config.motor.kind == "torque":
@@ -70,9 +77,9 @@ def at_record_load(config, torque: float):
 
 def follows_torque(config) -> bool:
     """Whether the healthy model of ``config`` is a PMSG behind a prescribed rotor torque (the
-    drive :func:`stator_profile_recording` rebuilds)."""
+    drive :func:`stator_profile_recording` rebuilds; a turbine's rotor is not one)."""
     gen = config.generator
-    return gen.enabled and gen.kind == "pmsg" and config.motor.kind == "torque"
+    return gen.enabled and gen.kind == "pmsg" and config.motor.kind == "torque" and config.rotor is None
 
 
 def _carrier_speed(config, torque_series, w0: float, duration: float, fs: float):

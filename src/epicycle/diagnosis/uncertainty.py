@@ -66,8 +66,10 @@ def _teeth(config, gear: str) -> int:
 
 def static_mesh_deflection(config, mesh: str) -> float:
     """Static deflection of one planet's ``mesh`` ("sun" or "ring") under the operating point's
-    mesh force, m (mean stiffness)."""
-    op = operating_point(config, build_model(config))
+    mesh force, m (mean stiffness; a turbine's model with its files read)."""
+    from epicycle.io import read_model_inputs
+
+    op = operating_point(config, build_model(config, read_model_inputs(config) if config.rotor else None))
     k = config.mesh.sun_stiffness if mesh == "sun" else config.mesh.ring_stiffness
     return abs(op.mesh_force) / k
 

@@ -1,0 +1,148 @@
+"""The turbine itself as the diagnosis model of a stator-current record (issue 13).
+
+A configuration with a ``[rotor]`` and the PMSG (``nrel-5mw-turbine`` with ``generator.kind =
+"pmsg"``, the preset ``nrel-5mw-turbine-pmsg``) is the machine a turbine's stator record was taken
+on: the rotor on its compliant low-speed shaft, the stage, the generator behind its converter. Its
+healthy run (the null's lines) and the severity fit's runs (the fitted spall, the model-form runs,
+the crack) are runs of that turbine at **the record's operating point**, in steady wind:
+
+* **speed and load from the record**: the mean carrier speed ``ω_c`` (the electrical angle's
+  mean rate over ``p·G·r_out``) and the mean generator torque ``T = 1.5·p·ψ_m·|i|``
+  (:func:`epicycle.diagnosis.stator_profile.stator_torque`);
+* **the steady wind that holds them**: below rated speed (region 2, zero pitch) the wind ``v``
+  at which the aerodynamic torque at ``ω_c`` balances ``T`` through the gears (``brentq`` on the
+  turbine's own operating point, :func:`epicycle.dynamics.turbine.turbine_operating_point`, its
+  start speed set to ``ω_c``: Cq(λ, β) of the turbine's table); at rated speed (region 3, within
+  :data:`RATED_SHARE` of ``VS_RefSpd``) speed and torque are the controller's rated ones whatever
+  the wind, and the wind is the configuration's ``wind.mean_speed`` when that lies above rated,
+  else :data:`REGION3_WIND` (the pitch that balances it follows; the sizes hardly depend on it,
+  docs/generator.md);
+* **the controller held at that point**: ``turbine_controller.kind = "fixed"`` with the generator
+  torque and pitch of that steady state. ROSCO at a steady wind holds the same demands (its speed
+  filters pass nothing of the gears' lines), and its compiled library keeps its state in module
+  variables, so two of its runs cannot go side by side in one process as the severity fit's
+  model-form runs do (docs/generator.md measures fixed against ROSCO).
+
+The record's own swing (turbulence: ±4 % at 16 m/s, −6…+8 % at 8 m/s) is not rebuilt: the model
+runs at its mean, as a DC record's severity fit does (docs/generator.md measures what that costs).
+"""
+
+from __future__ import annotations
+
+import math
+
+from scipy.optimize import brentq
+
+RATED_SHARE = 0.01  # a record's mean speed within 1 % of the controller's rated speed: region 3
+REGION3_WIND = 16.0  # m/s: the wind of a region-3 record when the configuration's is below rated
+FIXED_STEP = 0.01  # s: the held controller's period (the turbine's own, ROSCO's)
+WIND_RANGE = (3.0, 25.0)  # m/s: where the region-2 wind is looked for (cut-in to cut-out)
+
+
+def is_turbine_model(config) -> bool:
+    """Whether ``config`` is a turbine with a PMSG: the model this module runs."""
+    gen = config.generator
+    return config.rotor is not None and gen.enabled and gen.kind == "pmsg"
+
+
+def turbine_at_record(config, carrier_speed: float, torque: float):
+    """``config`` (a turbine with a PMSG) in the steady wind whose operating point has the mean
+    carrier speed ``carrier_speed`` (rad/s) and generator torque ``torque`` (N·m) of a record,
+    its controller held at that point (see the module text); the overrides say what was inferred
+    (``wind.mean_speed``, ``turbine_controller.generator_torque``, ``pitch_deg``).
+
+    Examples
+    --------
+    A record at the steady 8 m/s operating point gives 8 m/s back:
+
+    >>> from epicycle.config import load_preset
+    >>> from epicycle.dynamics.turbine import turbine_operating_point
+    >>> from epicycle.io import read_model_inputs
+    >>> cfg = load_preset("nrel-5mw-turbine-pmsg", {"wind.mean_speed": 8.0})
+    >>> op = turbine_operating_point(cfg, read_model_inputs(cfg).turbine, 8.0)
+    >>> at = turbine_at_record(cfg, op.rotor_speed, op.generator_torque)
+    >>> round(at.wind.mean_speed, 6), at.turbine_controller.kind
+    (8.0, 'fixed')
+    """
+    from epicycle.dynamics.turbine import turbine_operating_point
+    from epicycle.io import read_model_inputs
+
+    data = read_model_inputs(config).turbine
+    rated = rated_carrier_speed(config, data)
+    steady = {"wind.turbulence_intensity": 0.0, "wind.file": None}
+    if carrier_speed < rated * (1 - RATED_SHARE):  # region 2: the wind that balances T at ω_c
+        held = config.with_overrides({**steady, "turbine_controller.initial_rotor_speed": carrier_speed})
+
+        def excess(v: float) -> float:
+            return turbine_operating_point(held, data, v).generator_torque - torque
+
+        low, high = WIND_RANGE
+        if excess(low) > 0 or excess(high) < 0:
+            wind = low if excess(low) > 0 else high
+        else:
+            wind = brentq(excess, low, high, xtol=1e-9)
+        op = turbine_operating_point(held, data, wind)
+    else:  # region 3: rated speed and torque at any wind above rated
+        own = config.wind.mean_speed
+        held = config.with_overrides({**steady, "turbine_controller.initial_rotor_speed": None})
+        above = own is not None and turbine_operating_point(held, data, own).pitch > 0
+        wind = own if above else REGION3_WIND
+        op = turbine_operating_point(held, data, wind)
+    return config.with_overrides(
+        {
+            **steady,
+            "wind.mean_speed": float(wind),
+            "turbine_controller.kind": "fixed",
+            "turbine_controller.file": None,
+            "turbine_controller.time_step": FIXED_STEP,
+            "turbine_controller.generator_torque": float(op.generator_torque),
+            "turbine_controller.pitch_deg": math.degrees(op.pitch),
+            "turbine_controller.initial_rotor_speed": float(op.rotor_speed),
+            # the same point for the stage's own steady state (the severity fit's mesh force)
+            "generator.torque_demand": float(op.generator_torque),
+            "model.nominal_input_speed": float(op.rotor_speed),
+        }
+    )
+
+
+def rated_carrier_speed(config, data) -> float:
+    """The controller's rated rotor (carrier) speed, rad/s: ``VS_RefSpd`` over the gear ratio."""
+    from epicycle.diagnosis.stator import generator_turns_per_carrier_turn
+
+    return float(data.discon["VS_RefSpd"]) / generator_turns_per_carrier_turn(config)
+
+
+def turbine_model_rate(config, fs: float) -> float:
+    """The model runs' sample rate ``fs`` (Hz), for a turbine raised to a whole number of samples
+    per controller period (``turbine_controller.time_step``); other configurations' unchanged.
+
+    Examples
+    --------
+    >>> from epicycle.config import load_preset
+    >>> turbine_model_rate(load_preset("nrel-5mw-turbine"), 731.2)
+    800.0
+    >>> turbine_model_rate(load_preset("nrel-5mw"), 731.2)
+    731.2
+    """
+    if config.rotor is None:
+        return fs
+    step = config.turbine_controller.time_step if config.turbine_controller is not None else 0.01
+    return math.ceil(fs * step - 1e-9) / step
+
+
+def mean_carrier_speed(recording) -> float | None:
+    """The mean carrier speed of a record with a carrier angle (rad/s), else None.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from epicycle.io import Recording
+    >>> t = np.arange(1001) / 100.0
+    >>> rec = Recording("r", 100.0, {"i": np.ones(t.size)}, 1.2 * t + 0.1 * np.sin(t))
+    >>> bool(round(mean_carrier_speed(rec), 6) == round(1.2 + 0.1 * np.sin(10.0) / 10.0, 6))
+    True
+    """
+    angle = recording.carrier_angle
+    if angle is None or len(angle) < 2:
+        return None
+    return float((angle[-1] - angle[0]) * recording.fs / (len(angle) - 1))
