@@ -39,7 +39,12 @@ from epicycle.diagnosis.stator_profile import (
     stator_profile_recording,
     stator_torque,
 )
-from epicycle.diagnosis.stator_turbine import mean_carrier_speed, turbine_model_rate
+from epicycle.diagnosis.stator_turbine import (
+    is_turbine_model,
+    mean_carrier_speed,
+    measurable_family,
+    turbine_model_rate,
+)
 from epicycle.errors import ConfigError, DataError, GeometryWarning
 from epicycle.gears.kinematics import fault_frequencies
 
@@ -203,12 +208,16 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     )
     size = interval = planet = crack = estimate = None
     withheld = severity_withheld(config, frame.variation) if detected and stator else ""
+    fit_on, note = a, withheld
+    if detected and not withheld and stator and is_turbine_model(config):  # diagnosis/stator_turbine.py
+        fit_on, early, note = measurable_family(a, at_speed, location, settings, sim, frame)
+        guess = location
     if detected and not withheld:
         estimate = severity(
             in_angle,
             at_speed,
             location,
-            a,
+            fit_on,
             settings,
             sim_duration,
             sim_fs,
@@ -234,7 +243,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         severity=size,
         severity_interval=interval,
         severity_kind=SEVERITY_KIND,
-        severity_note=withheld,
+        severity_note=note,
         crack_equivalent=crack,
         severity_noise_interval=None if estimate is None else estimate.noise_interval,
         te_area=None if estimate is None else estimate.te_area,

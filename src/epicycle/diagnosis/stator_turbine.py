@@ -30,13 +30,16 @@ runs at its mean, as a DC record's severity fit does (docs/generator.md measures
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+import numpy as np
 from scipy.optimize import brentq
 
 RATED_SHARE = 0.01  # a record's mean speed within 1 % of the controller's rated speed: region 3
 REGION3_WIND = 16.0  # m/s: the wind of a region-3 record when the configuration's is below rated
 FIXED_STEP = 0.01  # s: the held controller's period (the turbine's own, ROSCO's)
 WIND_RANGE = (3.0, 25.0)  # m/s: where the region-2 wind is looked for (cut-in to cut-out)
+SELECT_PASSES = 4  # rounds of the fit's line choice (measurable_family)
 
 
 def is_turbine_model(config) -> bool:
@@ -146,3 +149,66 @@ def mean_carrier_speed(recording) -> float | None:
     if angle is None or len(angle) < 2:
         return None
     return float((angle[-1] - angle[0]) * recording.fs / (len(angle) - 1))
+
+
+def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
+    """The record's analysis with ``location``'s family cut to the lines the record can measure,
+    for the severity fit of a turbine stator record; the fit's first run (a future, done) to pass
+    on as :func:`epicycle.diagnosis.severity.severity`'s ``early``; and a note ('' when no line is
+    left out).
+
+    In turbulent wind the drivetrain mode (2.19 Hz on ``nrel-5mw-turbine``), which the wind
+    itself excites, raises the record's floor around it by orders of magnitude: a family line
+    there (the sun's 2nd harmonic at 8 m/s, 2.7 Hz) is buried (its lobe under the noise expected
+    in it), its excess ≈ 0 in the record, while the steady model at the mean operating point
+    carries its full power there — the fit would match the record's other lines' power with the
+    model's buried one, and come out low (a 20 µm sun spall 8–10 µm). A line enters the fit when
+    the *model's* power on it at the fitted depth (the first run's per-line excess, ∝ depth² in a
+    linear mesh) stands above the record's floor in its lobe (:func:`epicycle.diagnosis.lines.
+    lobe_noise`): a choice made on the model, not on the record's noisy lines, repeated with the
+    depth the kept lines give until the kept lines do not change (at most :data:`SELECT_PASSES`).
+    """
+    from concurrent.futures import Future
+
+    from epicycle.diagnosis.analysis import analyse
+    from epicycle.diagnosis.lines import excess_power, lobe_noise
+    from epicycle.diagnosis.severity import first_depth, first_fit_run
+    from epicycle.diagnosis.uncertainty import line_excess
+
+    duration, fs, chans = sim
+    done = Future()
+    done.set_result(first_fit_run(at_speed, location, duration, fs, chans))
+    lines = analysis.families[location]
+    given = {
+        "thresholds": dict.fromkeys(analysis.families, 1.0),
+        "families": analysis.families,
+        "indicators": False,
+    }
+    model = analyse(frame.record(done.result()), at_speed, settings, analysis.carrier_hz, **given)
+    d1 = first_depth(at_speed)
+    per_line = line_excess(model.spectra, lines, model.guard()).sum(axis=0)
+    measured = line_excess(analysis.spectra, lines, analysis.guard()).sum(axis=0)
+    guard = analysis.guard()
+    floor = sum(lobe_noise(f, p, lines, guard) for f, p in analysis.spectra.values())
+    keep = np.ones(lines.size, dtype=bool)
+    for _ in range(SELECT_PASSES):
+        if not (per_line[keep].sum() > 0 and measured[keep].sum() > 0):
+            return analysis, done, ""
+        depth = d1 * math.sqrt(measured[keep].sum() / per_line[keep].sum())
+        new = per_line * (depth / d1) ** 2 > floor
+        if not new.any() or np.array_equal(new, keep):
+            break
+        keep = new
+    if keep.all() or not keep.any():
+        return analysis, done, ""
+    families = {**analysis.families, location: lines[keep]}
+    cut = analysis.guard()  # the record's excess on the kept lines, its floors as its analysis read them
+    excess = dict(analysis.excess)
+    excess[location] = float(sum(excess_power(f, p, lines[keep], cut) for f, p in analysis.spectra.values()))
+    hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[~keep])
+    note = (
+        f"sized from {keep.sum()} of the {lines.size} {location}-family lines: at {hz} Hz the model's "
+        "line lies under the record's floor (its noise, or the wind's own excitation of the drivetrain), "
+        "left out"
+    )
+    return replace(analysis, families=families, excess=excess), done, note
