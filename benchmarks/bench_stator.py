@@ -23,6 +23,12 @@ so that the SNR sweep reruns only the diagnosis.
 
     python benchmarks/bench_stator.py                  # 20 dB (ripple), 3 wind seeds per defect, 4 healthy
     python benchmarks/bench_stator.py --snr-reference phase --snr 20 60 70 80 90
+    python benchmarks/bench_stator.py --model turbine --cache /work/runs/stator_cache   # sized
+
+With ``--model turbine`` the diagnosis model is the turbine itself (``nrel-5mw-turbine-pmsg``): the
+records' sizes are fitted (``epicycle.diagnosis.stator_turbine``: the operating point inferred from
+the record, the fit on the family lines the record can measure) and printed with their 95 %
+intervals against the true 20 µm, with each diagnosis's wall and CPU time.
 """
 
 from __future__ import annotations
@@ -86,10 +92,15 @@ def record(wind: float, kind: str, seed: int, args) -> dict[str, np.ndarray]:
     return out
 
 
-def diagnosis_model(wind: float, nominal: str):
+def diagnosis_model(wind: float, nominal: str, kind: str = "pmsg", model_wind: float | None = None):
     """``nrel-5mw-pmsg``, with ``--nominal wind`` its nominal speed the turbine's steady rotor speed
     at ``wind`` (``epicycle.dynamics.turbine.turbine_operating_point``): the speed a user states
-    for the operating condition the record was taken in."""
+    for the operating condition the record was taken in. With ``--model turbine`` the turbine
+    itself, ``nrel-5mw-turbine-pmsg`` (the records' machine; its ``wind.mean_speed`` the preset's
+    8 m/s unless ``--model-wind``: the diagnosis infers the operating point from the record)."""
+    if kind == "turbine":
+        over = {} if model_wind is None else {"wind.mean_speed": model_wind}
+        return load_preset("nrel-5mw-turbine-pmsg", over)
     model = load_preset("nrel-5mw-pmsg")
     if nominal == "rated":
         return model
@@ -128,11 +139,24 @@ def main() -> None:
         help="the diagnosis model's nominal speed: the preset's (rated) or the turbine's steady "
         "rotor speed at the mean wind (the refusal's speed band is the controller's, either way)",
     )
+    ap.add_argument(
+        "--model",
+        choices=("pmsg", "turbine"),
+        default="pmsg",
+        help="the diagnosis model: nrel-5mw-pmsg (the stage and the PMSG, rotor rigid on the "
+        "carrier: sizes withheld) or nrel-5mw-turbine-pmsg (the turbine itself: sized)",
+    )
+    ap.add_argument(
+        "--model-wind", type=float, default=None, help="--model turbine: the model's wind.mean_speed"
+    )
     args = ap.parse_args()
-    settings = DiagnosisSettings(realizations=100, severity_duration=12.0)
-    rows = []
+    # the turbine's severity runs at the default length (40 periods of the lowest defect frequency):
+    # 12 s resolves only the family's first lines under the mesh line's leakage (docs/generator.md)
+    duration = None if args.model == "turbine" else 12.0
+    settings = DiagnosisSettings(realizations=100, severity_duration=duration)
+    rows, sizes = [], []
     for wind in args.wind:
-        model = diagnosis_model(wind, args.nominal)
+        model = diagnosis_model(wind, args.nominal, args.model, args.model_wind)
         seeds = range(args.defect_seeds)
         runs = [(k, s) for k in args.kinds for s in seeds]
         runs += [("healthy", s) for s in range(args.healthy)]
@@ -148,9 +172,9 @@ def main() -> None:
                     args.fs,
                     stator_current_noise(phases, args.fs, snr, rng, model, reference=args.snr_reference),
                 )
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 r = diagnose(noisy, model, settings=settings)
-                wall = time.perf_counter() - t0
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                 refused += r.status != "diagnosed"
                 if kind == "healthy":
                     alarms += bool(r.detected)
@@ -160,11 +184,16 @@ def main() -> None:
                 why = r.not_applicable_reason if r.status != "diagnosed" else ""
                 ratios = {k: round(v / r.thresholds[k], 2) for k, v in r.statistics.items()}
                 note = r.severity_note
+                size = "None" if r.severity is None else f"{r.severity * 1e6:.2f} µm"
+                if r.severity_interval is not None:
+                    size += " [{:.2f}, {:.2f}] µm".format(*(x * 1e6 for x in r.severity_interval))
+                if kind != "healthy" and r.severity is not None:
+                    sizes.append((wind, snr, kind, seed, r.severity, r.severity_interval))
                 print(
                     f"  {wind:g} m/s {snr:g} dB ({args.snr_reference}; phase/ripple {ratio:.1f} dB) "
                     f"{kind:7s} seed {seed}: {r.status} detected={r.detected} location={r.location} "
-                    f"severity={r.severity} interval={r.severity_interval} {note} "
-                    f"ratios={ratios} ({wall:.0f} s) {why}\n"
+                    f"severity={size} {note} "
+                    f"ratios={ratios} ({wall:.1f} s wall, {cpu:.1f} s CPU) {why}\n"
                     f"      null: {r.null_source}",
                     flush=True,
                 )
@@ -174,6 +203,15 @@ def main() -> None:
     print(f"wind m/s  SNR dB  found/{n_def}  located/{n_def}  false alarms  not applicable (of all records)")
     for wind, snr, found, located, alarms, n, refused, total in rows:
         print(f"{wind:8g}  {snr:6g}  {found:7d}  {located:9d}  {alarms:7d}/{n}  {refused:9d}/{total}")
+    if sizes:
+        print(f"\nsizes of the {DEFECTS['sun'].depth * 1e6:g} µm spalls (µm; 95 % interval)")
+        for wind, snr, kind, seed, size, (low, high) in sizes:
+            true = DEFECTS[kind].depth
+            inside = "contains" if low <= true <= high else "MISSES"
+            print(
+                f"{wind:8g} m/s {snr:4g} dB {kind:7s} seed {seed}: {size * 1e6:6.2f} "
+                f"({100 * (size / true - 1):+.0f} %) [{low * 1e6:.2f}, {high * 1e6:.2f}] {inside} the truth"
+            )
 
 
 if __name__ == "__main__":

@@ -39,7 +39,6 @@ RATED_SHARE = 0.01  # a record's mean speed within 1 % of the controller's rated
 REGION3_WIND = 16.0  # m/s: the wind of a region-3 record when the configuration's is below rated
 FIXED_STEP = 0.01  # s: the held controller's period (the turbine's own, ROSCO's)
 WIND_RANGE = (3.0, 25.0)  # m/s: where the region-2 wind is looked for (cut-in to cut-out)
-SELECT_PASSES = 4  # rounds of the fit's line choice (measurable_family)
 
 
 def is_turbine_model(config) -> bool:
@@ -165,14 +164,16 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     model's buried one, and come out low (a 20 µm sun spall 8–10 µm). A line enters the fit when
     the *model's* power on it at the fitted depth (the first run's per-line excess, ∝ depth² in a
     linear mesh) stands above the record's floor in its lobe (:func:`epicycle.diagnosis.lines.
-    lobe_noise`): a choice made on the model, not on the record's noisy lines, repeated with the
-    depth the kept lines give until the kept lines do not change (at most :data:`SELECT_PASSES`).
+    lobe_noise`), the fitted depth the one those lines give (:func:`kept_lines`): a choice made
+    on the model's lines and the record's floors, not on the record's noisy line powers. (In a
+    mesh with tooth separation or backlash the power is not ∝ depth²: the choice is then
+    approximate, the fit itself still iterates in :func:`epicycle.diagnosis.severity.fit_size`.)
     """
     from concurrent.futures import Future
 
     from epicycle.diagnosis.analysis import analyse
     from epicycle.diagnosis.lines import excess_power, lobe_noise
-    from epicycle.diagnosis.severity import first_depth, first_fit_run
+    from epicycle.diagnosis.severity import first_fit_run
     from epicycle.diagnosis.uncertainty import line_excess
 
     duration, fs, chans = sim
@@ -185,30 +186,56 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
         "indicators": False,
     }
     model = analyse(frame.record(done.result()), at_speed, settings, analysis.carrier_hz, **given)
-    d1 = first_depth(at_speed)
     per_line = line_excess(model.spectra, lines, model.guard()).sum(axis=0)
     measured = line_excess(analysis.spectra, lines, analysis.guard()).sum(axis=0)
     guard = analysis.guard()
     floor = sum(lobe_noise(f, p, lines, guard) for f, p in analysis.spectra.values())
-    keep = np.ones(lines.size, dtype=bool)
-    for _ in range(SELECT_PASSES):
-        if not (per_line[keep].sum() > 0 and measured[keep].sum() > 0):
-            return analysis, done, ""
-        depth = d1 * math.sqrt(measured[keep].sum() / per_line[keep].sum())
-        new = per_line * (depth / d1) ** 2 > floor
-        if not new.any() or np.array_equal(new, keep):
-            break
-        keep = new
+    keep = kept_lines(per_line, measured, floor)
     if keep.all() or not keep.any():
         return analysis, done, ""
     families = {**analysis.families, location: lines[keep]}
     cut = analysis.guard()  # the record's excess on the kept lines, its floors as its analysis read them
     excess = dict(analysis.excess)
     excess[location] = float(sum(excess_power(f, p, lines[keep], cut) for f, p in analysis.spectra.values()))
-    hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[~keep])
+    hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[keep])
     note = (
-        f"sized from {keep.sum()} of the {lines.size} {location}-family lines: at {hz} Hz the model's "
-        "line lies under the record's floor (its noise, or the wind's own excitation of the drivetrain), "
-        "left out"
+        f"sized from {keep.sum()} of the {lines.size} {location}-family lines ({hz} Hz): on the others "
+        "the model's line at the fitted size lies under the record's floor (its noise, or the wind's "
+        "own excitation of the drivetrain)"
     )
     return replace(analysis, families=families, excess=excess), done, note
+
+
+def kept_lines(model: np.ndarray, measured: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """The lines a size is fitted on (a mask): those on which the model's line at the fitted size
+    stands above the record's floor, the fitted size being the one those lines give.
+
+    ``model`` is the model's excess power per line at some depth d₁, ``measured`` the record's,
+    ``floor`` the noise the record's analysis expects in each line's lobe. In a linear mesh line k
+    rises above its floor from the depth ``d_k = d₁·√(floor_k/model_k)``; taking the lines in that
+    order, the first set whose fit ``d₁·√(Σ measured/Σ model)`` lies below the next line's ``d_k``
+    is kept (a set on which the record has no excess at all is widened by the next line). With no
+    such set, every line.
+
+    Examples
+    --------
+    Two lines the record measures as the model predicts (depth 2·d₁: 4× the power), one the model
+    puts under a floor the record's own turbulence raises (the record shows nothing there):
+
+    >>> model = np.array([1.0, 0.5, 4.0])
+    >>> measured = np.array([4.0, 2.0, 0.0])
+    >>> floor = np.array([0.1, 0.1, 100.0])
+    >>> kept_lines(model, measured, floor).tolist()
+    [True, True, False]
+    """
+    order = [k for k in np.argsort(-model / np.maximum(floor, 1e-300)) if model[k] > 0]
+    onset = np.sqrt(np.maximum(floor, 0.0) / np.where(model > 0, model, np.inf))  # d_k / d₁
+    keep = np.zeros(model.size, dtype=bool)
+    for j, k in enumerate(order):
+        keep[k] = True
+        if not measured[keep].sum() > 0:
+            continue
+        fit = math.sqrt(measured[keep].sum() / model[keep].sum())
+        if j + 1 == len(order) or fit < onset[order[j + 1]]:
+            return keep
+    return np.ones(model.size, dtype=bool)
