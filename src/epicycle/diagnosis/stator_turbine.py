@@ -212,10 +212,13 @@ def kept_lines(model: np.ndarray, measured: np.ndarray, floor: np.ndarray) -> np
 
     ``model`` is the model's excess power per line at some depth d₁, ``measured`` the record's,
     ``floor`` the noise the record's analysis expects in each line's lobe. In a linear mesh line k
-    rises above its floor from the depth ``d_k = d₁·√(floor_k/model_k)``; taking the lines in that
-    order, the first set whose fit ``d₁·√(Σ measured/Σ model)`` lies below the next line's ``d_k``
-    is kept (a set on which the record has no excess at all is widened by the next line). With no
-    such set, every line.
+    rises above its floor from the depth ``d_k = d₁·√(floor_k/model_k)``. Taking the lines in that
+    order, a set of the first j is *consistent* when its fit ``d = d₁·√(Σ measured/Σ model)`` has
+    its last line above the floor and the next one not (``d_j ≤ d < d_{j+1}``); the largest
+    consistent set is kept (the most lines, the least noise). With none, the first set whose fit
+    lies below the next line's onset; with no such set either, every line. (On the 60 s turbulent
+    records of benchmarks/bench_stator.py the first consistent set was, for two planet records at
+    16 m/s, a single line whose noise put the fit at 9–12 µm for 20 µm; the largest, 3–4 lines.)
 
     Examples
     --------
@@ -228,14 +231,21 @@ def kept_lines(model: np.ndarray, measured: np.ndarray, floor: np.ndarray) -> np
     >>> kept_lines(model, measured, floor).tolist()
     [True, True, False]
     """
-    order = [k for k in np.argsort(-model / np.maximum(floor, 1e-300)) if model[k] > 0]
+    order = [k for k in np.argsort(-model / np.maximum(floor, 1e-300), kind="stable") if model[k] > 0]
     onset = np.sqrt(np.maximum(floor, 0.0) / np.where(model > 0, model, np.inf))  # d_k / d₁
     keep = np.zeros(model.size, dtype=bool)
+    consistent = first = None
     for j, k in enumerate(order):
         keep[k] = True
         if not measured[keep].sum() > 0:
             continue
         fit = math.sqrt(measured[keep].sum() / model[keep].sum())
-        if j + 1 == len(order) or fit < onset[order[j + 1]]:
-            return keep
+        following = onset[order[j + 1]] if j + 1 < len(order) else math.inf
+        if fit < following:
+            first = keep.copy() if first is None else first
+            if onset[k] <= fit:
+                consistent = keep.copy()
+    for chosen in (consistent, first):
+        if chosen is not None:
+            return chosen
     return np.ones(model.size, dtype=bool)
