@@ -84,7 +84,7 @@ def test_turbine_record_sized_right_with_the_turbine_model(turbine):
     pitched), phase noise 100 dB below the phase currents: diagnosed with the turbine model (its
     wind left at 20 m/s, not the record's), the spall is found on the sun and sized within ±35 %
     with a 95 % interval that holds 20 µm. (The stage-and-PMSG model, rotor rigid on the carrier,
-    sized such a record 0.75 µm: docs/generator.md.)"""
+    sizes this record 1.8 µm: measured, docs/generator.md.)"""
     record = turbine.with_overrides({"wind.mean_speed": 16.0}).with_defects(SPALL)
     res = simulate(record, 12.0, 1000.0)
     noisy = phase_current_noise({k: res[k] for k in STATOR_PHASES}, 100.0, np.random.default_rng(3))
