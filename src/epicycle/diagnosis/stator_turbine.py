@@ -162,19 +162,20 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     in it), its excess ≈ 0 in the record, while the steady model at the mean operating point
     carries its full power there — the fit would match the record's other lines' power with the
     model's buried one, and come out low (a 20 µm sun spall 8–10 µm). A line enters the fit when
-    the *model's* power on it at the fitted depth (the first run's per-line excess, ∝ depth² in a
-    linear mesh) stands above the record's floor in its lobe (:func:`epicycle.diagnosis.lines.
-    lobe_noise`), the fitted depth the one those lines give (:func:`kept_lines`): a choice made
-    on the model's lines and the record's floors, not on the record's noisy line powers. (In a
-    mesh with tooth separation or backlash the power is not ∝ depth²: the choice is then
-    approximate, the fit itself still iterates in :func:`epicycle.diagnosis.severity.fit_size`.)
+    the *model's* power on it at the fitted depth (the first run's per-line excess as the fit reads
+    it, :func:`epicycle.diagnosis.uncertainty.sized_excess`, ∝ depth² in a linear mesh) stands
+    above the record's floor in its lobe (:func:`epicycle.diagnosis.lines.lobe_noise` with the
+    sizing's guard, which keeps the left-out lines out of the floors), the fitted depth the one
+    those lines give (:func:`kept_lines`): a choice made on the model's lines and the record's
+    floors, not on the record's noisy line powers. (In a mesh with tooth separation or backlash
+    the power is not ∝ depth²: the choice is then approximate; the fit itself still iterates.)
     """
     from concurrent.futures import Future
 
     from epicycle.diagnosis.analysis import analyse
-    from epicycle.diagnosis.lines import excess_power, lobe_noise
+    from epicycle.diagnosis.lines import lobe_noise
     from epicycle.diagnosis.severity import first_fit_run
-    from epicycle.diagnosis.uncertainty import line_excess
+    from epicycle.diagnosis.uncertainty import sized_excess, sizing_guard
 
     duration, fs, chans = sim
     done = Future()
@@ -186,17 +187,16 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
         "indicators": False,
     }
     model = analyse(frame.record(done.result()), at_speed, settings, analysis.carrier_hz, **given)
-    per_line = line_excess(model.spectra, lines, model.guard()).sum(axis=0)
-    measured = line_excess(analysis.spectra, lines, analysis.guard()).sum(axis=0)
-    guard = analysis.guard()
+    per_line = sized_excess(model, location).sum(axis=0)  # what the severity fit matches, per line
+    measured = sized_excess(analysis, location).sum(axis=0)
+    guard = sizing_guard(analysis, location)
     floor = sum(lobe_noise(f, p, lines, guard) for f, p in analysis.spectra.values())
     keep = kept_lines(per_line, measured, floor)
     if keep.all() or not keep.any():
         return analysis, done, ""
     families = {**analysis.families, location: lines[keep]}
-    cut = analysis.guard()  # the record's excess on the kept lines, its floors as its analysis read them
-    excess = dict(analysis.excess)
-    excess[location] = float(sum(excess_power(f, p, lines[keep], cut) for f, p in analysis.spectra.values()))
+    excess = dict(analysis.excess)  # the record's excess on the kept lines, its floors as the fit reads them
+    excess[location] = float(measured[keep].sum())
     hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[keep])
     note = (
         f"sized from {keep.sum()} of the {lines.size} {location}-family lines ({hz} Hz): on the others "
