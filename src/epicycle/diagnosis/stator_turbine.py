@@ -154,7 +154,7 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     """The record's analysis with ``location``'s family cut to the lines the record can measure,
     for the severity fit of a turbine stator record; the fit's first run (a future, done) to pass
     on as :func:`epicycle.diagnosis.severity.severity`'s ``early``; and a note ('' when no line is
-    left out).
+    left out, the operating point all the same).
 
     In turbulent wind the drivetrain mode (2.19 Hz on ``nrel-5mw-turbine``), which the wind
     itself excites, raises the record's floor around it by orders of magnitude: a family line
@@ -192,16 +192,21 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     guard = sizing_guard(analysis, location)
     floor = sum(lobe_noise(f, p, lines, guard) for f, p in analysis.spectra.values())
     keep = kept_lines(per_line, measured, floor)
+    ctrl = at_speed.turbine_controller
+    point = (
+        f"the turbine at the record's operating point (steady {at_speed.wind.mean_speed:.3g} m/s wind, "
+        f"generator torque {ctrl.generator_torque:.4g} N·m, pitch {ctrl.pitch_deg:.2g}°, held)"
+    )
     if keep.all() or not keep.any():
-        return analysis, done, ""
+        return analysis, done, f"sized with {point}"
     families = {**analysis.families, location: lines[keep]}
     excess = dict(analysis.excess)  # the record's excess on the kept lines, its floors as the fit reads them
     excess[location] = float(measured[keep].sum())
     hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[keep])
     note = (
-        f"sized from {keep.sum()} of the {lines.size} {location}-family lines ({hz} Hz): on the others "
-        "the model's line at the fitted size lies under the record's floor (its noise, or the wind's "
-        "own excitation of the drivetrain)"
+        f"sized with {point} from {keep.sum()} of the {lines.size} {location}-family lines ({hz} Hz): "
+        "on the others the model's line at the fitted size lies under the record's floor (its noise, "
+        "or the wind's own excitation of the drivetrain)"
     )
     return replace(analysis, families=families, excess=excess), done, note
 
