@@ -220,10 +220,12 @@ def kept_lines(model: np.ndarray, measured: np.ndarray, floor: np.ndarray) -> np
     rises above its floor from the depth ``d_k = d₁·√(floor_k/model_k)``. Taking the lines in that
     order, a set of the first j is *consistent* when its fit ``d = d₁·√(Σ measured/Σ model)`` has
     its last line above the floor and the next one not (``d_j ≤ d < d_{j+1}``); the largest
-    consistent set is kept (the most lines, the least noise). With none, the first set whose fit
-    lies below the next line's onset; with no such set either, every line. (On the 60 s turbulent
-    records of benchmarks/bench_stator.py the first consistent set was, for two planet records at
-    16 m/s, a single line whose noise put the fit at 9–12 µm for 20 µm; the largest, 3–4 lines.)
+    consistent set is kept (the most lines, the least noise). With none, the set whose fit lies
+    nearest its bracket (in log; the largest of equals); with no excess on any line, every line.
+    (On the 60 s turbulent records of benchmarks/bench_stator.py the first consistent set was, for
+    two planet records at 16 m/s, a single line whose noise put the fit at 9–12 µm for 20 µm, the
+    largest 3–4 lines; a third, with no consistent set, had 10.4 µm from its first line where the
+    nearest set, 3 lines, gives 17.9 µm.)
 
     Examples
     --------
@@ -239,18 +241,16 @@ def kept_lines(model: np.ndarray, measured: np.ndarray, floor: np.ndarray) -> np
     order = [k for k in np.argsort(-model / np.maximum(floor, 1e-300), kind="stable") if model[k] > 0]
     onset = np.sqrt(np.maximum(floor, 0.0) / np.where(model > 0, model, np.inf))  # d_k / d₁
     keep = np.zeros(model.size, dtype=bool)
-    consistent = first = None
+    best, chosen = math.inf, None
     for j, k in enumerate(order):
         keep[k] = True
         if not measured[keep].sum() > 0:
             continue
         fit = math.sqrt(measured[keep].sum() / model[keep].sum())
         following = onset[order[j + 1]] if j + 1 < len(order) else math.inf
-        if fit < following:
-            first = keep.copy() if first is None else first
-            if onset[k] <= fit:
-                consistent = keep.copy()
-    for chosen in (consistent, first):
-        if chosen is not None:
-            return chosen
-    return np.ones(model.size, dtype=bool)
+        # how far the fit lies outside [onset of the last line, onset of the next), in log
+        above = math.log(fit / following) if math.isfinite(following) else 0.0
+        miss = max(math.log(max(onset[k], 1e-300) / fit), above, 0.0)
+        if miss <= best:  # the consistent (0) set with the most lines, else the nearest
+            best, chosen = miss, keep.copy()
+    return chosen if chosen is not None else np.ones(model.size, dtype=bool)
