@@ -18,10 +18,13 @@ the crack) are runs of that turbine at **the record's operating point**, in stea
   else :data:`REGION3_WIND` (the pitch that balances it follows; the sizes hardly depend on it,
   docs/generator.md);
 * **the controller held at that point**: ``turbine_controller.kind = "fixed"`` with the generator
-  torque and pitch of that steady state. ROSCO at a steady wind holds the same demands (its speed
-  filters pass nothing of the gears' lines), and its compiled library keeps its state in module
-  variables, so two of its runs cannot go side by side in one process as the severity fit's
-  model-form runs do (docs/generator.md measures fixed against ROSCO).
+  torque and pitch of that steady state. ROSCO at a steady wind holds the same demands (a 20 µm
+  sun spall under ROSCO in a steady 8 m/s wind is sized 20.6 µm by the held model,
+  docs/generator.md), and its compiled library keeps its state in module variables, so two of its
+  runs cannot go side by side in one process as the severity fit's model-form runs do;
+* **the fit on the lines the record can measure** (:func:`measurable_family`): the family's lines
+  that the wind's excitation of the drivetrain mode (or the noise) buries in the record, while the
+  steady model carries them, are left out of the fit.
 
 The record's own swing (turbulence: ±4 % at 16 m/s, −6…+8 % at 8 m/s) is not rebuilt: the model
 runs at its mean, as a DC record's severity fit does (docs/generator.md measures what that costs).
