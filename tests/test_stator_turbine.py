@@ -80,16 +80,16 @@ def test_rigid_rotor_model_still_withholds_the_turbine_preset_sizes(turbine):
 
 
 def test_turbine_record_sized_right_with_the_turbine_model(turbine):
-    """A 20 µm sun spall in 12 s of the turbine under ROSCO in a steady 16 m/s wind (rated speed,
+    """A 20 µm sun spall in 24 s of the turbine under ROSCO in a steady 16 m/s wind (rated speed,
     pitched), phase noise 100 dB below the phase currents: diagnosed with the turbine model (its
     wind left at 20 m/s, not the record's), the spall is found on the sun and sized within ±35 %
     with a 95 % interval that holds 20 µm. (The stage-and-PMSG model, rotor rigid on the carrier,
-    sizes this record 1.8 µm: measured, docs/generator.md.)"""
+    sizes this record 0.46 µm: measured, docs/generator.md.)"""
     record = turbine.with_overrides({"wind.mean_speed": 16.0}).with_defects(SPALL)
-    res = simulate(record, 12.0, 1000.0)
+    res = simulate(record, 24.0, 1000.0)
     noisy = phase_current_noise({k: res[k] for k in STATOR_PHASES}, 100.0, np.random.default_rng(3))
     model = turbine.with_overrides({"wind.mean_speed": 20.0})
-    settings = DiagnosisSettings(realizations=40, severity_duration=12.0)
+    settings = DiagnosisSettings(realizations=40)  # the model runs' default length (66 s here)
     out = diagnose(Recording("rated", 1000.0, noisy), model, settings=settings)
     assert out.detected and out.location == "sun"
     assert out.severity == pytest.approx(20e-6, rel=0.35)
