@@ -95,3 +95,5 @@ def test_turbine_record_sized_right_with_the_turbine_model(turbine):
     assert out.severity == pytest.approx(20e-6, rel=0.35)
     low, high = out.severity_interval
     assert low <= 20e-6 <= high
+    assert out.severity_note.startswith("severity model: the turbine at the record's operating point")
+    assert "steady 20 m/s wind" in out.severity_note  # region 3: the configuration's wind, above rated

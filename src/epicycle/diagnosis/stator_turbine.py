@@ -201,13 +201,14 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
         f"generator torque {ctrl.generator_torque:.4g} N·m, pitch {ctrl.pitch_deg:.2g}°, held)"
     )
     if keep.all() or not keep.any():
-        return analysis, done, f"sized with {point}"
+        return analysis, done, f"severity model: {point}"
     families = {**analysis.families, location: lines[keep]}
     excess = dict(analysis.excess)  # the record's excess on the kept lines, its floors as the fit reads them
     excess[location] = float(measured[keep].sum())
     hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[keep])
     note = (
-        f"sized with {point} from {keep.sum()} of the {lines.size} {location}-family lines ({hz} Hz): "
+        f"severity model: {point}; fitted on {keep.sum()} of the {lines.size} {location}-family lines "
+        f"({hz} Hz): "
         "on the others the model's line at the fitted size lies under the record's floor (its noise, "
         "or the wind's own excitation of the drivetrain)"
     )
