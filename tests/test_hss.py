@@ -54,19 +54,29 @@ def _stage_inertia(cfg, r_c: float) -> float:
     return gs.carrier_inertia + planets + gs.sun_inertia * sun**2
 
 
-def test_first_two_drivetrain_modes_are_the_three_inertia_chain(data):
+#: [assumption] the later stages' shafts and wheels, referred to the generator shaft (a tenth of
+#: GenIner = 534.116 kg·m²): 5.0e5 kg·m² at the low-speed shaft, 30 × the planetary stage's own
+GEARBOX = {"drivetrain.gearbox_inertia": 53.4}
+
+
+@pytest.mark.parametrize("gearbox", [{}, GEARBOX])
+def test_first_two_drivetrain_modes_are_the_three_inertia_chain(data, gearbox):
+    """With ``drivetrain.gearbox_inertia`` the gearbox's later stages join the stage's side of the
+    high-speed shaft, the chain's middle inertia: the closed form's modes are then 2.12 and 79.8 Hz
+    (put on the generator's side instead, 2.12 and 423 Hz; left out, 2.21 and 423 Hz)."""
     from epicycle.dynamics.model import build_model
     from epicycle.io import ModelInputs
 
-    cfg = load_preset("nrel-5mw-turbine", STIFF_STAGE | HSS)
+    cfg = load_preset("nrel-5mw-turbine", STIFF_STAGE | HSS | gearbox)
     res = modes(cfg)
     elastic = [m for m in res.modes if m.frequency_hz > 0]
     r_c = build_model(cfg, ModelInputs(turbine=data)).geometry.r_c
     ratio = cfg.generator.gear_ratio * (1 + cfg.gear_set.ring_teeth / cfg.gear_set.sun_teeth)
     assert ratio == pytest.approx(data.gearbox_ratio, rel=1e-12)
+    stages = gearbox.get("drivetrain.gearbox_inertia", 0.0) * ratio**2
     closed = _three_inertia_modes(
         data.rotor_inertia,
-        _stage_inertia(cfg, r_c),
+        _stage_inertia(cfg, r_c) + stages,
         data.generator_inertia * ratio**2,
         data.shaft_stiffness,
         HSS["drivetrain.hss_stiffness"] * ratio**2,
@@ -74,7 +84,8 @@ def test_first_two_drivetrain_modes_are_the_three_inertia_chain(data):
     found = np.array([elastic[0].frequency_hz, elastic[1].frequency_hz])
     np.testing.assert_allclose(found, closed, rtol=1e-3)
     # the stage (3.0e4 kg·m²) rings between the two shafts (1.2e11 N·m/rad cast to the low-speed shaft)
-    assert closed[0] == pytest.approx(2.2, abs=0.05) and 300 < closed[1] < 600
+    if not gearbox:
+        assert closed[0] == pytest.approx(2.2, abs=0.05) and 300 < closed[1] < 600
     # the first mode twists the low-speed shaft, the second the high-speed one
     assert elastic[0].strain_energy["low_speed_shaft"] > 0.9
     assert elastic[1].strain_energy["high_speed_shaft"] > 0.9
@@ -103,7 +114,8 @@ def _turbulent(extra: dict, duration: float = 5.0, fs: float = 200.0):
 @pytest.fixture(scope="module")
 def turbulent():
     stiff = {"drivetrain.hss_stiffness": 1e9}
-    return {"rigid": _turbulent({}), "hss": _turbulent(HSS), "stiff": _turbulent(stiff)}
+    # the shaft's run carries the later stages' inertia too: the ledger's kinetic energy holds it
+    return {"rigid": _turbulent({}), "hss": _turbulent(HSS | GEARBOX), "stiff": _turbulent(stiff)}
 
 
 def test_energy_ledger_closes_with_the_high_speed_shaft(turbulent):

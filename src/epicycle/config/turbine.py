@@ -110,6 +110,12 @@ class DrivetrainConfig(Section):
         description="on the generator shaft, kg·m², cast to the output member through generator.gear_ratio; "
         "default ElastoDyn GenIner",
     )
+    gearbox_inertia: NonNegative = Field(
+        default=0.0,
+        description="the gearbox's stages after the planetary one (shafts and wheels), kg·m² referred to "
+        "the generator shaft, cast to the stage's output member through generator.gear_ratio, on the "
+        "stage's side of a compliant high-speed shaft; 0 = the NREL 5 MW deck, which has no such term",
+    )
     hss_stiffness: Positive | None = Field(
         default=None,
         description="high-speed shaft (stage output to generator), N·m/rad on the generator shaft; "

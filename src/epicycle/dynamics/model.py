@@ -174,7 +174,8 @@ def pack_defects(config: Config, inputs: ModelInputs, tables_offset: int) -> tup
 def _masses(config: Config, g: Geometry, turbine=None) -> tuple[float, float, float, float]:
     """Translational masses m_c, m_s, m_p, m_r (kg) with the machines' inertias on their shafts
     (a turbine's generator cast through ``generator.gear_ratio``, unless a compliant high-speed
-    shaft makes it its own degree of freedom) and the planets' mass on the
+    shaft makes it its own degree of freedom, and the gearbox's later stages,
+    ``drivetrain.gearbox_inertia``, cast the same way on either side) and the planets' mass on the
     carrier (m_r = 1 for a fixed ring, never used)."""
     gs, motor, gen = config.gear_set, config.motor, config.generator
     i_in, i_out = motor.inertia, gen.inertia if gen.enabled else 0.0
@@ -184,6 +185,8 @@ def _masses(config: Config, g: Geometry, turbine=None) -> tuple[float, float, fl
         i_out += turbine.generator_inertia * turbine.gear_ratio**2
     elif turbine is not None:  # behind a compliant high-speed shaft: its own (shafts.generator_shaft_inertia)
         i_out = 0.0
+    if turbine is not None:  # the gearbox's later stages turn with the output member, before the HSS
+        i_out += turbine.gearbox_inertia * turbine.gear_ratio**2
     i_c = gs.carrier_inertia + gs.n_planets * gs.planet_mass * g.r_c**2
     i_s = gs.sun_inertia
     if config.model.drive == "carrier":

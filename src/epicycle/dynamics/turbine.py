@@ -53,6 +53,7 @@ class TurbineValues:
     modulation_3p: float
     hss_stiffness: float | None = None  # a compliant high-speed shaft, N·m/rad on the generator shaft
     hss_damping: float = 0.0  # N·m·s/rad
+    gearbox_inertia: float = 0.0  # stages 2–3, on the generator shaft
 
 
 def turbine_values(config, data) -> TurbineValues:
@@ -76,6 +77,7 @@ def turbine_values(config, data) -> TurbineValues:
         modulation_3p=float(rotor.modulation_3p),
         hss_stiffness=None if dt is None or dt.hss_stiffness is None else float(dt.hss_stiffness),
         hss_damping=0.0 if dt is None else float(dt.hss_damping),
+        gearbox_inertia=0.0 if dt is None else float(dt.gearbox_inertia),
     )
 
 
