@@ -55,3 +55,35 @@ def test_fit_finds_the_true_depth_of_a_noise_free_record(name, defect, duration,
     assert res.severity == pytest.approx(defect.depth, rel=0.005)
     lo, hi = res.severity_interval
     assert lo <= defect.depth <= hi
+
+
+@pytest.mark.parametrize("revolutions", [16 / 3, 40 / 3])
+def test_sizing_floors_keep_a_floor_where_the_comb_guard_leaves_none(revolutions):
+    """An in-phase nrel-5mw ring (19/17/56: its family continued at the defect frequency covers
+    every bin of a short run, measured 100 % guarded at 5.3 revolutions): the floors there fall
+    back to the detection's, not to the spectrum's mean (which is the mesh lines' and read the
+    lines' excess as 0). A white floor of 1 per order, mesh lines of 1e4, ring lines of 10 each:
+    the excess is 10 per line."""
+    from epicycle.diagnosis.analysis import LineAnalysis
+    from epicycle.diagnosis.lines import line_bins, line_families
+    from epicycle.diagnosis.uncertainty import sized_excess, sizing_guard
+    from epicycle.gears.kinematics import fault_frequencies
+
+    settings = DiagnosisSettings()
+    cfg = load_preset("nrel-5mw", {"mesh.phasing": "in_phase"})
+    gs = cfg.gear_set
+    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, 1.0)
+    rate = 4 * (settings.mesh_harmonics + 0.6) * ff["mesh"]
+    n = round(rate * revolutions)
+    res = rate / n
+    families, _ = line_families(cfg, 1.0, rate, res, settings)
+    f = np.arange(n // 2 + 1) * res
+    p = np.ones(f.size)
+    for h in (1, 2, 3):
+        p[line_bins(f, np.array([h * ff["mesh"]]))] += 1e4 / res
+    lines = families["ring"]
+    p[line_bins(f, lines)] += 10.0 / res
+    a = LineAnalysis({}, {}, {}, None, {}, {}, {"i": (f, p)}, families, 1.0, "given", ff, rate, n)
+    if revolutions < 6:
+        assert sizing_guard(a, "ring").mean() > 0.95
+    np.testing.assert_allclose(sized_excess(a, "ring"), 10.0, rtol=0.02)

@@ -58,9 +58,12 @@ def line_bins(f: np.ndarray, lines: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(lines / (f[1] - f[0])).astype(int), 2, f.size - 3)
 
 
-def noise_floors(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
+def noise_floors(
+    f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray, fallback: np.ndarray | None = None
+) -> np.ndarray:
     """Local noise floor (PSD, units²/Hz) at each line: the *mean* PSD over ±40 bins, the bins in
-    ``guard`` left out; with 8 or fewer bins left, the mean of the whole spectrum (DC excluded).
+    ``guard`` left out; with 8 or fewer bins left, ``fallback`` (floors of the same shape, e.g. with
+    a smaller guard) or else the mean of the whole spectrum (DC excluded).
     ``p`` may hold several spectra along its leading axes (one floor per spectrum and line).
 
     Examples
@@ -77,7 +80,7 @@ def noise_floors(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndar
     idx = line_bins(f, lines)
     lo, hi = np.maximum(idx - FLOOR_BINS, 1), np.minimum(idx + FLOOR_BINS + 1, f.size)
     count = cs_c[hi] - cs_c[lo]
-    whole = np.mean(p[..., 1:], axis=-1, keepdims=True)
+    whole = np.mean(p[..., 1:], axis=-1, keepdims=True) if fallback is None else fallback
     return np.where(count > 8, (cs_w[..., hi] - cs_w[..., lo]) / np.maximum(count, 1), whole)
 
 
@@ -89,9 +92,12 @@ def lobe_powers(f: np.ndarray, p: np.ndarray, lines: np.ndarray) -> np.ndarray:
     return (p[..., idx - 2] + p[..., idx - 1] + p[..., idx] + p[..., idx + 1] + p[..., idx + 2]) * df
 
 
-def lobe_noise(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
-    """The noise power expected in each line's lobe, units²: floor × 5 bins."""
-    return LOBE_BINS * noise_floors(f, p, lines, guard) * (f[1] - f[0])
+def lobe_noise(
+    f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray, fallback: np.ndarray | None = None
+) -> np.ndarray:
+    """The noise power expected in each line's lobe, units²: floor × 5 bins (:func:`noise_floors`,
+    its ``fallback`` floors where ``guard`` leaves too few bins)."""
+    return LOBE_BINS * noise_floors(f, p, lines, guard, fallback) * (f[1] - f[0])
 
 
 def line_statistics(f: np.ndarray, p: np.ndarray, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:

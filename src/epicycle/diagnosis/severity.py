@@ -184,8 +184,10 @@ def secant_depth(first: tuple[float, float], second: tuple[float, float], measur
     gears' angles, and the mesh stiffness follows the angles. On the paper rig the defect's
     motor-current signal of a 20 µm ring spall departs by 1.8 % RMS from 20/3.6 times that of a
     3.6 µm spall, at any solver tolerance and all along the run; its power is 3.4 % lower. One step
-    from the fit's first depth (power ∝ depth² taken) put 20–30 µm ring spalls 1.4–2.3 % low and a
-    25 µm planet spall 1 % low; with this second step, 0.0–0.1 % and 0.2 %.
+    from the fit's first depth (power ∝ depth² taken) put 20–30 µm ring spalls 1.4–2.4 % shallow
+    and a 25 µm planet spall 1.0 % (noise-free paper records); fitted to convergence with full
+    runs, 0.03 % and 0.2 %; with this second step (and the sizing floors), −0.03 to −0.05 % and
+    −0.02 %.
 
     Examples
     --------
@@ -228,9 +230,10 @@ def severity(
     The model-form runs (:func:`epicycle.diagnosis.uncertainty.perturbations`, and the nominal
     model they are compared with) are shorter: ``SENSITIVITY_PERIODS`` of the located defect's
     period after ``SETTLING_PERIODS`` (at least 5.5 periods of the lowest defect frequency, at
-    most ``duration``). The equivalent crack is the loss whose run of that kind carries the fitted
-    spall's power; its power is not quadratic in its loss: ``CRACK_ITERATIONS`` runs, from the loss
-    whose first-order TE area is the spall's. With ``along`` (a
+    most ``duration``; they and the nominal run sit at the one step's depth). The equivalent crack
+    is the loss whose run of that kind carries the nominal run's power; its power is not quadratic
+    in its loss: ``CRACK_ITERATIONS`` runs, from the loss whose first-order TE area is the spall's,
+    then moved with the second step (loss × depth/step, first order). With ``along`` (a
     :class:`~epicycle.diagnosis.profile.ProfileDrive`: the record's speed varies) the spall fit's
     runs follow the record's own operating profile for its whole length, as the null's healthy
     model does (a swing sweeps the mesh load and the modes the family's lines sit on); the
@@ -248,6 +251,9 @@ def severity(
     }
     runs: dict[str, tuple[float, LineAnalysis]] = {}
 
+    def power(a: LineAnalysis) -> float:  # what the fit matches (the sizing's floors)
+        return float(sized_excess(a, location).sum())
+
     start = first_depth(at_speed)
     guess, ahead = early or (None, None)
 
@@ -258,7 +264,7 @@ def severity(
             record = fit_run(equivalent_spall(at_speed, location, depth), duration, fs, chans, along)
         fitted = analyse(frame.record(record), at_speed, settings, analysis.carrier_hz, **given)
         runs["spall"] = (depth, fitted)
-        return float(sized_excess(fitted, location).sum())
+        return power(fitted)
 
     linear = not (at_speed.mesh.tooth_separation or at_speed.mesh.backlash > 0)
     # the analysis reads orders of the carrier: its frequencies × the carrier frequency are Hz
@@ -274,7 +280,7 @@ def severity(
     if depth is None:
         return None
     # the one step's depth, where the model-form runs go, and the first run's power
-    step, at_start = depth, float(sized_excess(runs["spall"][1], location).sum())
+    step, at_start = depth, power(runs["spall"][1])
     mesh = "ring" if location == "ring" else "sun"
     gs = at_speed.gear_set
     teeth = {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[location]
@@ -286,12 +292,13 @@ def severity(
 
     def crack(loss: float) -> float:
         runs["crack"] = (loss, short(equivalent_crack(at_speed, location, loss)))
-        return float(sized_excess(runs["crack"][1], location).sum())
+        return power(runs["crack"][1])
 
     # the solver and the kernel release the GIL: on two cores the runs go side by side
     with ThreadPoolExecutor(max_workers=2) as pool:
         # a linear mesh's one step, corrected by a second run at its depth, first in the queue
-        second = pool.submit(spall, step) if linear and step != start else None
+        # (unless the step moved less than fit_size's 2 % convergence)
+        second = pool.submit(spall, step) if linear and abs(step / start - 1) >= 0.02 else None
         nominal = equivalent_spall(at_speed, location, step)
         configs = [nominal] + [nominal.with_overrides(o) for _, o, _ in perturbations(at_speed)]
         varied_runs = [pool.submit(short, config) for config in configs]
@@ -300,13 +307,15 @@ def severity(
         # area is the spall's (CRACK_ITERATIONS runs, in this thread beside the pool's; as the
         # record's speed varies, crack and spall on one gear are taken to follow the profile
         # alike); then moved with the second step's depth, to first order
-        target = float(sized_excess(varied_runs[0].result(), location).sum())
+        target = power(varied_runs[0].result())
         loss = None  # a nominal run with no excess on the family: no crack to match it
         if target > 0:
             loss = fit_size(crack, target, min(max(first_loss, 0.01), 0.5), MAX_CRACK_LOSS, CRACK_ITERATIONS)
         if second is not None:
             depth = secant_depth((start, at_start), (step, second.result()), measured)
-            loss = None if loss is None else min(loss * depth / step, MAX_CRACK_LOSS)
+            if loss is not None and loss < MAX_CRACK_LOSS:  # at the ceiling it stays "≥"
+                loss = min(loss * depth / step, MAX_CRACK_LOSS)
         varied = [run.result() for run in varied_runs]
-    runs["nominal"] = (step, varied[0])
-    return assess(analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS)
+    return assess(
+        analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS, step
+    )

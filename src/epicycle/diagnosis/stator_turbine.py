@@ -176,7 +176,7 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     from concurrent.futures import Future
 
     from epicycle.diagnosis.analysis import analyse
-    from epicycle.diagnosis.lines import lobe_noise
+    from epicycle.diagnosis.lines import lobe_noise, noise_floors
     from epicycle.diagnosis.severity import first_fit_run
     from epicycle.diagnosis.uncertainty import sized_excess, sizing_guard
 
@@ -192,8 +192,11 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     model = analyse(frame.record(done.result()), at_speed, settings, analysis.carrier_hz, **given)
     per_line = sized_excess(model, location).sum(axis=0)  # what the severity fit matches, per line
     measured = sized_excess(analysis, location).sum(axis=0)
-    guard = sizing_guard(analysis, location)
-    floor = sum(lobe_noise(f, p, lines, guard) for f, p in analysis.spectra.values())
+    guard, detection = sizing_guard(analysis, location), analysis.guard()
+    floor = sum(
+        lobe_noise(f, p, lines, guard, noise_floors(f, p, lines, detection))
+        for f, p in analysis.spectra.values()
+    )
     keep = kept_lines(per_line, measured, floor)
     ctrl = at_speed.turbine_controller
     point = (
@@ -203,8 +206,6 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     if keep.all() or not keep.any():
         return analysis, done, f"severity model: {point}"
     families = {**analysis.families, location: lines[keep]}
-    excess = dict(analysis.excess)  # the record's excess on the kept lines, its floors as the fit reads them
-    excess[location] = float(measured[keep].sum())
     hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[keep])
     note = (
         f"severity model: {point}; fitted on {keep.sum()} of the {lines.size} {location}-family lines "
@@ -212,7 +213,7 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
         "on the others the model's line at the fitted size lies under the record's floor (its noise, "
         "or the wind's own excitation of the drivetrain)"
     )
-    return replace(analysis, families=families, excess=excess), done, note
+    return replace(analysis, families=families), done, note
 
 
 def kept_lines(model: np.ndarray, measured: np.ndarray, floor: np.ndarray) -> np.ndarray:

@@ -259,13 +259,14 @@ def widen(value: float, noise: tuple[float, float], log_sd: float) -> tuple[floa
     return low, value * math.exp(high) if high < 700.0 else math.inf
 
 
-def line_excess(spectra, lines: np.ndarray, guard: np.ndarray) -> np.ndarray:
+def line_excess(spectra, lines: np.ndarray, guard: np.ndarray, fallback_guard=None) -> np.ndarray:
     """Per channel (rows, in ``spectra``'s order) and line, lobe power − the noise expected in the
-    lobe, floored at 0 (units²)."""
-    rows = [
-        np.clip(lobe_powers(f, p, lines) - lobe_noise(f, p, lines, guard), 0, None)
-        for f, p in spectra.values()
-    ]
+    lobe, floored at 0 (units²); where ``guard`` leaves a line too few floor bins, its floor with
+    ``fallback_guard`` (:func:`epicycle.diagnosis.lines.noise_floors`)."""
+    rows = []
+    for f, p in spectra.values():
+        fb = None if fallback_guard is None else noise_floors(f, p, lines, fallback_guard)
+        rows.append(np.clip(lobe_powers(f, p, lines) - lobe_noise(f, p, lines, guard, fb), 0, None))
     return np.asarray(rows)
 
 
@@ -281,17 +282,18 @@ def noise_spread(
     rng = np.random.default_rng(seed)
     lines = analysis.families[location]
     rate, n = analysis.rate, analysis.n
-    guard = sizing_guard(analysis, location)
+    guard, detection = sizing_guard(analysis, location), analysis.guard()
     t = np.arange(n) / rate
     total = np.zeros(NOISE_DRAWS)
     low_total = np.zeros(NOISE_DRAWS)
     for (f, p), powers in zip(analysis.spectra.values(), model_lines, strict=True):
         phases = rng.uniform(0, 2 * math.pi, lines.size)
         clean = np.sqrt(2 * powers) @ np.cos(2 * math.pi * np.outer(lines, t) + phases[:, None])
-        floor = noise_floors(f, p, f, guard)
+        floor = noise_floors(f, p, f, guard, noise_floors(f, p, f, detection))
         x = clean + shaped_noise(rng, floor, n, rate, NOISE_DRAWS)
         fx, px = psd(x, rate)
-        ex = np.clip(lobe_powers(fx, px, lines) - lobe_noise(fx, px, lines, guard), 0, None)
+        noise = lobe_noise(fx, px, lines, guard, noise_floors(fx, px, lines, detection))
+        ex = np.clip(lobe_powers(fx, px, lines) - noise, 0, None)
         total += ex.sum(axis=-1)
         low_total += ex[:, low].sum(axis=-1)
 
@@ -352,8 +354,9 @@ def comb_mask(f: np.ndarray, lines: np.ndarray, f_d: float, resolution: float) -
 def sized_excess(a: LineAnalysis, location: str) -> np.ndarray:
     """Per channel and line of ``location``'s family, the excess power of an analysis
     (:func:`epicycle.diagnosis.analysis.analyse`) with the sizing's floors
-    (:func:`sizing_guard`): what the severity fit matches, on the record and on its model runs."""
-    return line_excess(a.spectra, a.families[location], sizing_guard(a, location))
+    (:func:`sizing_guard`; a line they leave too few bins keeps the detection's floor): what the
+    severity fit matches, on the record and on its model runs."""
+    return line_excess(a.spectra, a.families[location], sizing_guard(a, location), a.guard())
 
 
 def assess(
@@ -366,19 +369,21 @@ def assess(
     varied: Sequence[LineAnalysis],
     seed: int,
     ceiling: float,
+    nominal_depth: float | None = None,
 ) -> SeverityEstimate:
     """The intervals of a fitted equivalent spall ``depth`` (and crack ``loss``), and the TE area.
 
     ``runs`` holds the fits' last model runs (size, analysis) under "spall" and "crack" (the
     crack's a run of the same kind as ``varied``'s); ``varied`` the analyses of the model with the
-    fitted spall, first as configured (the nominal run the others are compared with), then with
-    each of :func:`perturbations` applied, in that order. The depth's
+    spall at ``nominal_depth`` (the fit's step; ``depth`` when not given), first as configured (the
+    nominal run the others are compared with), then with each of :func:`perturbations` applied,
+    in that order. The depth's
     interval combines the noise (:func:`noise_spread`) and the
     parameters (:func:`model_spread`, the depth ∝ √power) by :func:`widen`; the crack's loss gets the
     same relative interval (capped at ``ceiling``). The TE area comes from the family's *low lines*
     (below half the mesh frequency): a short pulse train puts power ∝ area² on its low harmonics
-    whatever its shape, so ``A = A_spall·√(measured / model)`` over those lines, with the fitted
-    spall's run. Its interval spans that, the equivalent spall's own area (right if the defect has
+    whatever its shape, so ``A = A_spall·√(measured / model)`` over those lines, with the fit's
+    last spall run. Its interval spans that, the equivalent spall's own area (right if the defect has
     the reference shape) and the low-line estimate from the fitted crack's run (a pulse of another
     width and cause, its power brought to the fit's runs by the nominal run's ratio to them),
     widened by the low lines' noise and parameter spreads.
@@ -421,7 +426,7 @@ def assess(
             l1, a_c = runs["crack"]
             # the crack's run is of the nominal run's kind: its low-line power times the fit
             # run's over the nominal's (both at the nominal run's depth, ∝ depth² on those lines)
-            at_nominal = runs["nominal"][0] if "nominal" in runs else depth
+            at_nominal = depth if nominal_depth is None else nominal_depth
             to_fit = at_d1[:, low].sum() * (at_nominal / d1) ** 2 / float(nominal[:, low].sum())
             c_low = float(sized_excess(a_c, location)[:, low].sum()) * to_fit
             if c_low > 0:
