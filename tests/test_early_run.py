@@ -1,6 +1,7 @@
 """The severity fit's first model run, started beside the null's when the record points at a
-location (diagnosis.core.model_runs), is the run the fit would make: the diagnosis is the same
-whether the guess is right, absent or wrong."""
+location (diagnosis.core.model_runs), is a run the fit would make: the diagnosis is the same
+whether the guess is right, absent or wrong (a right guess's run starts at the depth a short run
+says, so its sizes agree to the fit's accuracy; a wrong guess's run is not used)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,16 @@ from epicycle import load_preset, simulate
 from epicycle.config import Spall
 from epicycle.diagnosis import diagnose
 from epicycle.results import to_plain
+
+#: what the fit's starting depth moves by its own accuracy
+SIZES = (
+    "severity",
+    "severity_interval",
+    "severity_noise_interval",
+    "crack_equivalent",
+    "te_area",
+    "te_area_interval",
+)
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +46,14 @@ def test_right_absent_and_wrong_guesses_give_one_diagnosis(case, monkeypatch):
     right = diagnosis(case)
     assert used == ["ring"] and right["location"] == "ring" and right["severity"] > 0
     monkeypatch.setattr(core, "GUESS_SCORE", np.inf)
-    assert diagnosis(case) == right and used == ["ring"]  # no guess: no early run
+    absent = diagnosis(case)
+    assert used == ["ring"]  # no guess: no early run
+    # the right guess's run starts at the depth a short run says (measured 0.09 % apart): the
+    # same diagnosis but for the fit's own accuracy
+    assert {k: v for k, v in right.items() if k not in SIZES} == {
+        k: v for k, v in absent.items() if k not in SIZES
+    }
+    assert right["severity"] == pytest.approx(absent["severity"], rel=0.005)
     monkeypatch.setattr(core, "GUESS_SCORE", 3.0)
     monkeypatch.setattr(core, "likely_location", lambda *a: ("sun", 50.0))
-    assert diagnosis(case) == right and used == ["ring", "sun"]  # wrong: run, then not used
+    assert diagnosis(case) == absent and used == ["ring", "sun"]  # wrong: run, then not used

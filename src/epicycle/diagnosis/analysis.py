@@ -332,14 +332,17 @@ def analyse(
     )
 
 
-def likely_location(recording, config, settings: DiagnosisSettings, carrier_hz: float) -> tuple[str, float]:
+def likely_location(
+    recording, config, settings: DiagnosisSettings, carrier_hz: float, analysis=None
+) -> tuple[str, float]:
     """The location whose exclusive lines stand out most from the noise in ``recording`` (the
     record as :func:`analyse` reads it, at ``carrier_hz``), before any model run, and by how much:
     ``z = (S − n)/√n`` with S the sum of the noise-normalised powers of its n exclusive lines over
     the channels (about 1 a line on pure noise), the lines a healthy model carries not left out.
-    A guess to start the severity fit's first model run early, not a decision."""
+    A guess to start the severity fit's first model run early, not a decision. ``analysis``: that
+    analysis, when it is at hand."""
     ones = dict.fromkeys(LOCATIONS, 1.0)
-    a = analyse(recording, config, settings, carrier_hz, thresholds=ones, indicators=False)
+    a = analysis or analyse(recording, config, settings, carrier_hz, thresholds=ones, indicators=False)
     f_m = config.gear_set.ring_teeth * carrier_hz
     masks = exclusive_lines(config, a.families, f_m, a.rate / a.n)
     score = {}

@@ -277,11 +277,14 @@ def model_runs(in_angle, recording, frame, config, settings, at_speed, baseline,
         drive, described = profile_drive(config, recording, angle, frame.tracking_hz, fs, chans)
     if stator:
         return drive, described, None, None
-    guess, score = likely_location(in_angle, config, settings, 1.0)
+    ones = dict.fromkeys(LOCATIONS, 1.0)
+    before = analyse(in_angle, config, settings, 1.0, thresholds=ones, indicators=False)
+    guess, score = likely_location(in_angle, config, settings, 1.0, before)
     if score < GUESS_SCORE:
         return drive, described, None, None
-    ahead = ThreadPoolExecutor(max_workers=1)
-    early = ahead.submit(first_fit_run, at_speed, guess, duration, fs, chans, drive)
+    ahead = ThreadPoolExecutor(max_workers=1)  # its depth from a short run: severity.first_fit_run
+    scout = (before, frame, settings)
+    early = ahead.submit(first_fit_run, at_speed, guess, duration, fs, chans, drive, scout)
     ahead.shutdown(wait=False)
     return drive, described, guess, early
 

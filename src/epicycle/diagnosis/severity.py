@@ -34,6 +34,7 @@ CRACK_ITERATIONS = 2  # the secant step from two runs
 SENSITIVITY_PERIODS = 16
 SETTLING_PERIODS = 4
 MAX_CRACK_LOSS = 0.95  # an equivalent crack past this loses the tooth: reported as "≥"
+SECOND_STEP_LOG = 0.3  # a second spall run when the one step moved the depth by more than e^±0.3
 # the absolute tolerance the diagnosis's model runs integrate with, at least (× each state's scale,
 # dynamics.simulation.absolute_tolerances; the presets' 1e-8 is the record's). On nrel-5mw (whose
 # steps the rectangular wave's tooth-pair changes set) a third of the solver steps of 1e-8, and the
@@ -131,10 +132,40 @@ def fit_run(config, duration: float, fs: float, chans: Sequence[str], along=None
     return simulated_recording(config, duration, fs, chans) if along is None else along.run(config)
 
 
-def first_fit_run(config, location: str, duration: float, fs: float, chans: Sequence[str], along=None):
-    """The severity fit's first run (:func:`fit_run`) for a defect on ``location``: the equivalent
-    spall of :func:`first_depth`. The diagnosis may start it before the location is decided."""
-    return fit_run(equivalent_spall(config, location, first_depth(config)), duration, fs, chans, along)
+def short_run(
+    config, location: str, analysis: LineAnalysis, frame, settings, fs: float, chans, duration: float, base
+) -> LineAnalysis:
+    """A model run of the model-form runs' kind (:func:`severity`): ``config`` at the mean speed for
+    ``SENSITIVITY_PERIODS`` of ``location``'s defect period (at least 5.5 periods of the lowest
+    defect frequency, at most ``duration``) after ``SETTLING_PERIODS``, in the record's angle
+    domain (``frame``), analysed as ``base`` with ``analysis``'s families."""
+    period = 1 / (analysis.frequencies[DEFECT_FREQUENCY[location]] * frame.carrier_hz)
+    lowest = min(analysis.frequencies[v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
+    span = min(max(SENSITIVITY_PERIODS * period, 5.5 / lowest), duration)
+    res = frame.record(simulated_recording(config, span, fs, chans, SETTLING_PERIODS * period))
+    given = {"thresholds": dict.fromkeys(analysis.families, 1.0), "families": analysis.families}
+    return analyse(res, base, settings, analysis.carrier_hz, indicators=False, **given)
+
+
+def first_fit_run(
+    config, location: str, duration: float, fs: float, chans: Sequence[str], along=None, scout=None
+) -> tuple[float, Recording]:
+    """The severity fit's first run (:func:`fit_run`) for a defect on ``location``, and its depth:
+    the equivalent spall of :func:`first_depth`, or with ``scout`` = (the record's analysis before
+    the null, its angle frame, the settings) of the depth a :func:`short_run` there says the
+    record's power needs (power ∝ depth²), so that the fit's one step starts near its answer (the
+    model is not linear in the depth: :func:`secant_depth`). The diagnosis may start it before the
+    location is decided."""
+    depth = first_depth(config)
+    if scout is not None:
+        record, frame, settings = scout
+        measured = float(sized_excess(record, location).sum())
+        spall = equivalent_spall(config, location, depth)
+        run = short_run(spall, location, record, frame, settings, fs, chans, duration, config)
+        model = float(sized_excess(run, location).sum())
+        if measured > 0 and model > 0:
+            depth *= min(max(math.sqrt(measured / model), 1 / 30), 30.0)
+    return depth, fit_run(equivalent_spall(config, location, depth), duration, fs, chans, along)
 
 
 def fit_size(
@@ -254,12 +285,12 @@ def severity(
     def power(a: LineAnalysis) -> float:  # what the fit matches (the sizing's floors)
         return float(sized_excess(a, location).sum())
 
-    start = first_depth(at_speed)
     guess, ahead = early or (None, None)
+    start = ahead.result()[0] if guess == location else first_depth(at_speed)
 
     def spall(depth: float) -> float:  # along the record's profile when it varies
         if guess == location and depth == start:
-            record = ahead.result()
+            record = ahead.result()[1]
         else:
             record = fit_run(equivalent_spall(at_speed, location, depth), duration, fs, chans, along)
         fitted = analyse(frame.record(record), at_speed, settings, analysis.carrier_hz, **given)
@@ -267,14 +298,9 @@ def severity(
         return power(fitted)
 
     linear = not (at_speed.mesh.tooth_separation or at_speed.mesh.backlash > 0)
-    # the analysis reads orders of the carrier: its frequencies × the carrier frequency are Hz
-    period = 1 / (analysis.frequencies[DEFECT_FREQUENCY[location]] * frame.carrier_hz)
-    lowest = min(analysis.frequencies[v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
-    span = min(max(SENSITIVITY_PERIODS * period, 5.5 / lowest), duration)
 
     def short(config) -> LineAnalysis:  # at the mean speed, after settling, in the record's domain
-        res = frame.record(simulated_recording(config, span, fs, chans, SETTLING_PERIODS * period))
-        return analyse(res, at_speed, settings, analysis.carrier_hz, **given)
+        return short_run(config, location, analysis, frame, settings, fs, chans, duration, at_speed)
 
     depth = fit_size(spall, measured, start, math.inf, 1 if linear else FIT_ITERATIONS)
     if depth is None:
@@ -296,9 +322,11 @@ def severity(
 
     # the solver and the kernel release the GIL: on two cores the runs go side by side
     with ThreadPoolExecutor(max_workers=2) as pool:
-        # a linear mesh's one step, corrected by a second run at its depth, first in the queue
-        # (unless the step moved less than fit_size's 2 % convergence)
-        second = pool.submit(spall, step) if linear and abs(step / start - 1) >= 0.02 else None
+        # a linear mesh's one step, corrected by a second run at its depth, first in the queue,
+        # when the step went far (one step's error ≈ 1.1 % per unit of log(step/start) on the
+        # paper rig's ring: SECOND_STEP_LOG keeps it under 0.35 %)
+        far = abs(math.log(step / start)) >= SECOND_STEP_LOG
+        second = pool.submit(spall, step) if linear and far else None
         nominal = equivalent_spall(at_speed, location, step)
         configs = [nominal] + [nominal.with_overrides(o) for _, o, _ in perturbations(at_speed)]
         varied_runs = [pool.submit(short, config) for config in configs]

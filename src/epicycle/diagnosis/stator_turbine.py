@@ -189,7 +189,7 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
         "families": analysis.families,
         "indicators": False,
     }
-    model = analyse(frame.record(done.result()), at_speed, settings, analysis.carrier_hz, **given)
+    model = analyse(frame.record(done.result()[1]), at_speed, settings, analysis.carrier_hz, **given)
     per_line = sized_excess(model, location).sum(axis=0)  # what the severity fit matches, per line
     measured = sized_excess(analysis, location).sum(axis=0)
     guard, detection = sizing_guard(analysis, location), analysis.guard()
