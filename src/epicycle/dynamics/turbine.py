@@ -1,7 +1,6 @@
 """The wind turbine around the stage: its values, its wind, its steady state and its controller.
 
-* :func:`turbine_values` — every turbine number of a configuration, from the configuration or,
-  where it leaves one unset, from the turbine's files (:class:`epicycle.io.TurbineData`);
+* :func:`turbine_values` — every turbine number of a configuration, or of its files where unset;
 * :func:`with_wind` — the rotor-effective wind of a run (steady, pyconturb turbulence, or a file);
 * :func:`turbine_operating_point` — the controller's steady state at a wind speed (the initial
   state): region 2 at the optimal tip-speed ratio ``VS_TSRopt`` with zero pitch (ROSCO's
@@ -13,9 +12,9 @@
   ``turbine_controller.time_step`` s between integration chunks
   (:func:`epicycle.dynamics.integration.integrate`), as ``rosco.toolbox.sim`` calls it: it reads
   the generator speed (``G·ω_out``), the rotor speed, the wind, the held pitch and torque, and
-  returns the generator torque demand and the pitch. The pitch is applied as commanded at the
-  next chunk (no actuator dynamics, as in ``rosco.toolbox.sim``; ROSCO limits its rate,
-  ``PC_MaxRat``). :class:`FixedController` holds constant demands.
+  returns the generator torque demand and the pitch, applied as commanded at the next chunk (no
+  actuator dynamics, as ``rosco.toolbox.sim``; ROSCO limits its rate, ``PC_MaxRat``).
+  :class:`FixedController` holds constant demands.
 
 ROSCO's library keeps its state in module variables: one turbine runs at a time per process.
 """
