@@ -255,9 +255,10 @@ def severity(
     (:class:`epicycle.diagnosis.angle.AngleFrame`); the model runs (``duration`` s at ``fs``,
     channels ``chans``, at the record's mean speed) are brought to the same domain and analysed
     with the record's families from ``analysis``. In a linear mesh (no tooth separation, no
-    backlash) the spall's power is nearly ∝ depth²: one run gives a first depth, and a second run
-    there corrects it (:func:`secant_depth`) beside the model-form runs; otherwise
-    :func:`fit_size` iterates.
+    backlash) the spall's power is nearly ∝ depth²: one run gives a step, and when the step moved
+    the depth by more than ``e^±SECOND_STEP_LOG`` a second run there corrects it
+    (:func:`secant_depth`) beside the model-form runs; otherwise :func:`fit_size` iterates. (The
+    diagnosis's early run starts near the answer: :func:`first_fit_run`.)
     The model-form runs (:func:`epicycle.diagnosis.uncertainty.perturbations`, and the nominal
     model they are compared with) are shorter: ``SENSITIVITY_PERIODS`` of the located defect's
     period after ``SETTLING_PERIODS`` (at least 5.5 periods of the lowest defect frequency, at
