@@ -19,6 +19,7 @@ from epicycle.diagnosis.uncertainty import (
     perturbations,
     sized_excess,
     static_mesh_deflection,
+    static_mesh_force,
 )
 from epicycle.dynamics.machines import operating_point
 from epicycle.dynamics.model import build_model
@@ -112,12 +113,8 @@ def simulated_recording(config, duration: float, fs: float, channels: Sequence[s
 
 def static_deflection(config) -> float:
     """Mesh deflection under the operating point's mesh force, m (the stiffer of sun and ring
-    meshes; at least 0.1 µm): the scale of the first spall depth tried (a turbine's model with its
-    files read)."""
-    from epicycle.io import read_model_inputs
-
-    op = operating_point(config, build_model(config, read_model_inputs(config) if config.rotor else None))
-    return max(abs(op.mesh_force) / min(config.mesh.sun_stiffness, config.mesh.ring_stiffness), 1e-7)
+    meshes; at least 0.1 µm): the scale of the first spall depth tried."""
+    return max(static_mesh_force(config) / min(config.mesh.sun_stiffness, config.mesh.ring_stiffness), 1e-7)
 
 
 def first_depth(config) -> float:
@@ -142,9 +139,16 @@ def short_run(
     period = 1 / (analysis.frequencies[DEFECT_FREQUENCY[location]] * frame.carrier_hz)
     lowest = min(analysis.frequencies[v] for v in DEFECT_FREQUENCY.values()) * frame.carrier_hz
     span = min(max(SENSITIVITY_PERIODS * period, 5.5 / lowest), duration)
-    res = frame.record(simulated_recording(config, span, fs, chans, SETTLING_PERIODS * period))
+    run = simulated_recording(config, span, fs, chans, SETTLING_PERIODS * period)
+    return fit_analysis(frame.record(run), base, analysis, settings)
+
+
+def fit_analysis(record: Recording, base, analysis: LineAnalysis, settings) -> LineAnalysis:
+    """A model run (in the record's angle domain) analysed as the severity fit reads it: as
+    ``base``, with the record ``analysis``'s families and carrier frequency, no thresholds, no
+    indicators."""
     given = {"thresholds": dict.fromkeys(analysis.families, 1.0), "families": analysis.families}
-    return analyse(res, base, settings, analysis.carrier_hz, indicators=False, **given)
+    return analyse(record, base, settings, analysis.carrier_hz, indicators=False, **given)
 
 
 def first_fit_run(
@@ -276,11 +280,6 @@ def severity(
     measured = float(sized_excess(analysis, location).sum())
     if measured <= 0:
         return None
-    given = {
-        "thresholds": dict.fromkeys(analysis.families, 1.0),
-        "families": analysis.families,
-        "indicators": False,
-    }
     runs: dict[str, tuple[float, LineAnalysis]] = {}
 
     def power(a: LineAnalysis) -> float:  # what the fit matches (the sizing's floors)
@@ -294,7 +293,7 @@ def severity(
             record = ahead.result()[1]
         else:
             record = fit_run(equivalent_spall(at_speed, location, depth), duration, fs, chans, along)
-        fitted = analyse(frame.record(record), at_speed, settings, analysis.carrier_hz, **given)
+        fitted = fit_analysis(frame.record(record), at_speed, analysis, settings)
         runs["spall"] = (depth, fitted)
         return power(fitted)
 

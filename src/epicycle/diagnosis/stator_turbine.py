@@ -175,21 +175,15 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     """
     from concurrent.futures import Future
 
-    from epicycle.diagnosis.analysis import analyse
     from epicycle.diagnosis.lines import lobe_noise, noise_floors
-    from epicycle.diagnosis.severity import first_fit_run
+    from epicycle.diagnosis.severity import first_fit_run, fit_analysis
     from epicycle.diagnosis.uncertainty import sized_excess, sizing_guard
 
     duration, fs, chans = sim
     done = Future()
     done.set_result(first_fit_run(at_speed, location, duration, fs, chans))
     lines = analysis.families[location]
-    given = {
-        "thresholds": dict.fromkeys(analysis.families, 1.0),
-        "families": analysis.families,
-        "indicators": False,
-    }
-    model = analyse(frame.record(done.result()[1]), at_speed, settings, analysis.carrier_hz, **given)
+    model = fit_analysis(frame.record(done.result()[1]), at_speed, analysis, settings)
     per_line = sized_excess(model, location).sum(axis=0)  # what the severity fit matches, per line
     measured = sized_excess(analysis, location).sum(axis=0)
     guard, detection = sizing_guard(analysis, location), analysis.guard()

@@ -64,14 +64,19 @@ def _teeth(config, gear: str) -> int:
     return {"sun": gs.sun_teeth, "planet": gs.planet_teeth, "ring": gs.ring_teeth}[gear]
 
 
-def static_mesh_deflection(config, mesh: str) -> float:
-    """Static deflection of one planet's ``mesh`` ("sun" or "ring") under the operating point's
-    mesh force, m (mean stiffness; a turbine's model with its files read)."""
+def static_mesh_force(config) -> float:
+    """One planet's mesh force at the operating point, N (a turbine's model with its files read)."""
     from epicycle.io import read_model_inputs
 
     op = operating_point(config, build_model(config, read_model_inputs(config) if config.rotor else None))
+    return abs(op.mesh_force)
+
+
+def static_mesh_deflection(config, mesh: str) -> float:
+    """Static deflection of one planet's ``mesh`` ("sun" or "ring") under the operating point's
+    mesh force, m (mean stiffness)."""
     k = config.mesh.sun_stiffness if mesh == "sun" else config.mesh.ring_stiffness
-    return abs(op.mesh_force) / k
+    return static_mesh_force(config) / k
 
 
 def crack_width_periods(config, gear: str, mesh: str) -> float:
