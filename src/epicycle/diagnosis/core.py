@@ -29,7 +29,13 @@ from epicycle.diagnosis.planets import (
 from epicycle.diagnosis.profile import PROFILE_MIN_VARIATION, profile_drive
 from epicycle.diagnosis.result import DiagnosisResult
 from epicycle.diagnosis.settings import DiagnosisSettings
-from epicycle.diagnosis.severity import config_at_speed, first_fit_run, severity, simulated_recording
+from epicycle.diagnosis.severity import (
+    config_at_speed,
+    first_fit_run,
+    model_method,
+    severity,
+    simulated_recording,
+)
 from epicycle.diagnosis.speed import estimate_carrier_hz
 from epicycle.diagnosis.stator import is_stator_record, stator_record
 from epicycle.diagnosis.stator_profile import (
@@ -176,6 +182,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     carrier_hz = frame.carrier_hz
     logger.debug("%s: carrier %.6g Hz from the %s", recording.source, carrier_hz, source)
     at_speed = config_at_speed(config.with_defects(), carrier_hz)
+    method = {"solver.method": model_method(at_speed)}  # every model run derives from these two
+    config, at_speed = config.with_overrides(method), at_speed.with_overrides(method)
     gs = config.gear_set
     ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
     lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)

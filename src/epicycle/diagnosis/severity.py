@@ -23,7 +23,9 @@ from epicycle.diagnosis.uncertainty import (
 )
 from epicycle.dynamics.machines import operating_point
 from epicycle.dynamics.model import build_model
+from epicycle.dynamics.nominal import report
 from epicycle.dynamics.simulation import simulate
+from epicycle.errors import EpicycleError
 from epicycle.gears.geometry import derive_geometry
 from epicycle.io import Recording
 
@@ -38,11 +40,18 @@ MAX_CRACK_LOSS = 0.95  # an equivalent crack past this loses the tooth: reported
 SECOND_STEP_LOG = 0.3  # a second spall run when the one step moved the depth by more than e^±0.3
 # the absolute tolerance the diagnosis's model runs integrate with, at least (× each state's scale,
 # dynamics.simulation.absolute_tolerances; the presets' 1e-8 is the record's). On nrel-5mw (whose
-# steps the rectangular wave's tooth-pair changes set) a third of the solver steps of 1e-8, and the
-# defect's signal in the generator current (spall run − healthy run, 20 s) within 9e-5 (30 µm
-# ring spall) and 1.5e-3 (1 µm) of its rms at 1e-8: 3e-3 in power at most. The paper rig's steps
-# are set by its stability limit, not the tolerance
-MODEL_ATOL = 1e-5
+# steps the rectangular wave's tooth-pair changes set) 11 % of the solver steps of 1e-9 and 65 %
+# of 1e-5's; the defect's signal in the generator current (spall run − healthy run, 20 s at
+# 500 Hz, RK45) then carries a power within 1.2e-4 (30 µm ring spall), 7.9e-4 (1.1 µm planet) and
+# 2.9e-3 (0.4 µm sun) of 1e-9's. The paper rig's steps are set by its stability limit, not the
+# tolerance: there RK23 (model_method) is within 2.3e-5 (1 µm sun spall)
+MODEL_ATOL = 1e-4
+# model_method: RK23 when its right-hand-side evaluations on the probe are below this share of
+# RK45's. RK23 takes more, shorter steps for its evaluations, and each step costs an error norm, a
+# step-size update and its dense output besides: on nrel-5mw, 0.93 of RK45's evaluations took the
+# same CPU; on the paper rig (stability-limited) 0.66 took 0.6 of it
+RK23_SHARE = 0.75
+PROBE_MESH_PERIODS = 10  # the probe's length, from the operating point
 
 
 def config_at_speed(config, carrier_hz: float):
@@ -91,9 +100,38 @@ def equivalent_spall(config, location: str, depth: float, planet: int = 1):
     return config.with_defects(equivalent_defect(location, "spall", depth, planet))
 
 
+def model_method(config) -> str:
+    """The explicit Runge–Kutta method the diagnosis's model runs of ``config`` integrate with:
+    RK23 or RK45, whichever needs fewer right-hand-side evaluations (RK23 under
+    :data:`RK23_SHARE` of RK45's) on a probe of :data:`PROBE_MESH_PERIODS` mesh periods from the
+    operating point at :func:`model_config`'s tolerance; the configured method when it is neither,
+    for a turbine (its controller keeps state per process) or without an operating point.
+
+    Where the model's fastest decay sets the step (a stability limit: the paper rig's), RK23's
+    three evaluations a step cost less than RK45's six for a step 1/1.3 as long; where the
+    tolerance sets it (nrel-5mw's tooth-pair changes), RK45's higher order wins. A count, not a
+    clock: the same configuration always gets the same method.
+    """
+    if config.solver.method not in ("RK45", "RK23") or config.rotor is not None:
+        return config.solver.method
+    f_mesh = report(config).frequencies_hz.get("mesh", 0.0)
+    if not f_mesh > 0:
+        return config.solver.method
+    base = model_config(config.with_defects())
+    evals = {}
+    for method, stages in (("RK45", 6), ("RK23", 3)):
+        probe = base.with_overrides({"solver.method": method, "solver.initial_state": "operating_point"})
+        try:
+            evals[method] = stages * simulate(probe, PROBE_MESH_PERIODS / f_mesh, 4 * f_mesh).solver["steps"]
+        except EpicycleError:
+            return config.solver.method
+    return "RK23" if evals["RK23"] < RK23_SHARE * evals["RK45"] else "RK45"
+
+
 def model_config(config):
     """``config`` as the diagnosis runs its model: the solver's absolute tolerance raised to
-    :data:`MODEL_ATOL` (never lowered)."""
+    :data:`MODEL_ATOL` (never lowered); its method is the diagnosis's choice
+    (:func:`model_method`, set once on the configuration every run derives from)."""
     if config.solver.atol >= MODEL_ATOL:
         return config
     return config.with_overrides({"solver.atol": MODEL_ATOL})
