@@ -60,12 +60,8 @@ from epicycle.config import Spall  # noqa: E402
 from epicycle.diagnosis import DiagnosisSettings, analyse, diagnose  # noqa: E402
 from epicycle.diagnosis.angle import angle_frame  # noqa: E402
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS, line_families  # noqa: E402
-from epicycle.diagnosis.severity import (  # noqa: E402
-    config_at_speed,
-    equivalent_spall,
-    fit_size,
-    simulated_recording,
-)
+from epicycle.diagnosis.model import equivalent_spall, simulated_recording  # noqa: E402
+from epicycle.diagnosis.severity import config_at_speed, fit_size  # noqa: E402
 from epicycle.diagnosis.uncertainty import (  # noqa: E402
     REFERENCE_WIDTH_DEG,
     base_pitch,

@@ -41,8 +41,8 @@ def test_right_absent_and_wrong_guesses_give_one_diagnosis(case, monkeypatch):
     import epicycle.diagnosis.core as core
 
     used = []
-    first_fit_run = core.first_fit_run
-    monkeypatch.setattr(core, "first_fit_run", lambda *a: used.append(a[1]) or first_fit_run(*a))
+    start_fit = core.start_fit
+    monkeypatch.setattr(core, "start_fit", lambda *a: used.append(a[1]) or start_fit(*a))
     right = diagnosis(case)
     assert used == ["ring"] and right["location"] == "ring" and right["severity"] > 0
     monkeypatch.setattr(core, "GUESS_SCORE", np.inf)

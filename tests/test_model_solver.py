@@ -1,4 +1,4 @@
-"""How the diagnosis integrates its model: the method chosen per rig (severity.model_method) and the
+"""How the diagnosis integrates its model: the method chosen per rig (model.model_method) and the
 raised tolerance (MODEL_ATOL) agree with a tight reference run on the defect's signal."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from epicycle.config import load_preset
-from epicycle.diagnosis.severity import equivalent_spall, model_config, model_method
+from epicycle.diagnosis.model import equivalent_spall, model_config, model_method
 from epicycle.dynamics.simulation import simulate
 
 

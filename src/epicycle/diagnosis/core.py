@@ -6,7 +6,6 @@ import logging
 import math
 import warnings
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import replace
 
 import numpy as np
@@ -17,6 +16,7 @@ from epicycle.diagnosis.angle import angle_frame, carrier_angle
 from epicycle.diagnosis.applicability import check_channels, misfits, speed_band
 from epicycle.diagnosis.baselines import null_from_baselines
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS
+from epicycle.diagnosis.model import model_method, simulated_recording, start_fit
 from epicycle.diagnosis.planets import (
     MIN_PLANET_TURNS,
     identify_planet,
@@ -29,13 +29,7 @@ from epicycle.diagnosis.planets import (
 from epicycle.diagnosis.profile import PROFILE_MIN_VARIATION, profile_drive
 from epicycle.diagnosis.result import DiagnosisResult
 from epicycle.diagnosis.settings import DiagnosisSettings
-from epicycle.diagnosis.severity import (
-    config_at_speed,
-    first_fit_run,
-    model_method,
-    severity,
-    simulated_recording,
-)
+from epicycle.diagnosis.severity import config_at_speed, severity
 from epicycle.diagnosis.speed import estimate_carrier_hz
 from epicycle.diagnosis.stator import is_stator_record, stator_record
 from epicycle.diagnosis.stator_profile import (
@@ -193,7 +187,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
     with_angle = replace(recording, carrier_angle=angle)  # the tacholess angle too: profiles follow it
     sim = (sim_duration, sim_fs, chans)
-    drive, described, guess, early = model_runs(
+    drive, described, early = model_runs(
         in_angle, with_angle, frame, config, settings, at_speed, baseline, sim, stator
     )
     a, null_source = null_analysis(
@@ -219,7 +213,6 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     fit_on, note = a, withheld
     if detected and not withheld and stator and is_turbine_model(config):  # diagnosis/stator_turbine.py
         fit_on, early, note = measurable_family(a, at_speed, location, settings, sim, frame)
-        guess = location
     if detected and not withheld:
         estimate = severity(
             in_angle,
@@ -232,7 +225,7 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
             chans,
             frame,
             along=drive,
-            early=None if early is None else (guess, early),
+            early=early,
         )
         if estimate is not None:
             size, interval, crack = estimate.depth, estimate.interval, estimate.crack
@@ -241,8 +234,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
             planet, reason = identify_planet_from_vibration(full, at_speed, averages)
         elif identifiable and size is not None and recording.carrier_angle is not None:
             planet, reason = identify_planet(recording, at_speed, size, chans)
-    if early is not None:  # a wrong guess's run too: nothing runs on after the result
-        wait([early])
+    if early is not None:  # a wrong guess's runs too: nothing runs on after the result
+        early.close()
     return DiagnosisResult(
         detected=detected,
         location=location,
@@ -275,26 +268,24 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
 def model_runs(in_angle, recording, frame, config, settings, at_speed, baseline, sim, stator: bool):
     """The model drive along ``recording``'s speed profile (:func:`~epicycle.diagnosis.profile.
     profile_drive`: when the speed varies, without a measured ``baseline``; else None) and its
-    description, and the severity fit's first run started early: the location guessed from the
-    record alone (:func:`~epicycle.diagnosis.analysis.likely_location`) and a future of that run
-    (None when no location stands out by :data:`GUESS_SCORE`, and for a ``stator`` record)."""
+    description, and the severity fit's runs started early for the location guessed from the
+    record alone (:func:`~epicycle.diagnosis.analysis.likely_location`;
+    :func:`~epicycle.diagnosis.model.start_fit`), None when no location stands out by
+    :data:`GUESS_SCORE`, and for a ``stator`` record."""
     duration, fs, chans = sim
     drive, described = None, ""
     if baseline is None and frame.variation > PROFILE_MIN_VARIATION and not follows_torque(config):
         angle = recording.carrier_angle
         drive, described = profile_drive(config, recording, angle, frame.tracking_hz, fs, chans)
     if stator:
-        return drive, described, None, None
+        return drive, described, None
     ones = dict.fromkeys(LOCATIONS, 1.0)
     before = analyse(in_angle, config, settings, 1.0, thresholds=ones, indicators=False)
     guess, score = likely_location(in_angle, config, settings, 1.0, before)
     if score < GUESS_SCORE:
-        return drive, described, None, None
-    ahead = ThreadPoolExecutor(max_workers=1)  # its depth from a short run: severity.first_fit_run
-    scout = (before, frame, settings)
-    early = ahead.submit(first_fit_run, at_speed, guess, duration, fs, chans, drive, scout)
-    ahead.shutdown(wait=False)
-    return drive, described, guess, early
+        return drive, described, None
+    early = start_fit(at_speed, guess, duration, fs, chans, drive, (before, frame, settings))
+    return drive, described, early
 
 
 def null_analysis(

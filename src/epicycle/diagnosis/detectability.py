@@ -53,9 +53,9 @@ from epicycle.diagnosis.lines import (
     line_families,
     line_statistics,
 )
+from epicycle.diagnosis.model import equivalent_defect
 from epicycle.diagnosis.planets import identify_planet_from_vibration, planet_averages
 from epicycle.diagnosis.settings import DiagnosisSettings
-from epicycle.diagnosis.severity import equivalent_defect
 from epicycle.diagnosis.swing import carrier_swing, ripple_rms, swing_inputs, swing_profile
 from epicycle.errors import ConfigError, GeometryWarning, ResourceError
 from epicycle.io import ModelInputs, Recording

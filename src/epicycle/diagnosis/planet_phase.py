@@ -44,7 +44,7 @@ from scipy.interpolate import CubicSpline
 from scipy.ndimage import median_filter
 from scipy.signal import butter, sosfiltfilt
 
-from epicycle.diagnosis.severity import equivalent_defect, model_config
+from epicycle.diagnosis.model import equivalent_defect, model_config
 from epicycle.gears.geometry import planet_tooth_count
 from epicycle.io import Recording
 

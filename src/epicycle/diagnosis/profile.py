@@ -165,9 +165,9 @@ class ProfileDrive:
 
     def run(self, config) -> Recording:
         """``config`` (its defects kept: the healthy model or an equivalent defect) run along the
-        profile as the diagnosis runs its model (:func:`epicycle.diagnosis.severity.model_config`),
+        profile as the diagnosis runs its model (:func:`epicycle.diagnosis.model.model_config`),
         the lead-in cut off: a noise-free record with the model's carrier angle."""
-        from epicycle.diagnosis.severity import model_config
+        from epicycle.diagnosis.model import model_config
         from epicycle.diagnosis.stator import model_channels
         from epicycle.dynamics.simulation import simulate
 
@@ -194,7 +194,7 @@ def loop_step_response(config, fs: float, tracking_hz: float) -> np.ndarray:
 
     Convolved with a set-point series (:func:`followed_speed`), it predicts the speed a full run
     would follow, while the loop stays linear over the swing (its voltage within its limits)."""
-    from epicycle.diagnosis.severity import model_config
+    from epicycle.diagnosis.model import model_config
     from epicycle.dynamics.simulation import simulate
 
     w0 = config.controller.set_point

@@ -155,7 +155,8 @@ def mean_carrier_speed(recording) -> float | None:
 
 def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     """The record's analysis with ``location``'s family cut to the lines the record can measure,
-    for the severity fit of a turbine stator record; the fit's first run (a future, done) to pass
+    for the severity fit of a turbine stator record; the fit's first run (an
+    :class:`~epicycle.diagnosis.model.EarlyFit`, its model-form runs left to the fit) to pass
     on as :func:`epicycle.diagnosis.severity.severity`'s ``early``; and a note ('' when no line is
     left out, the operating point all the same).
 
@@ -173,17 +174,14 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
     floors, not on the record's noisy line powers. (In a mesh with tooth separation or backlash
     the power is not ∝ depth²: the choice is then approximate; the fit itself still iterates.)
     """
-    from concurrent.futures import Future
-
     from epicycle.diagnosis.lines import lobe_noise, noise_floors
-    from epicycle.diagnosis.severity import first_fit_run, fit_analysis
+    from epicycle.diagnosis.model import fit_analysis, start_fit
     from epicycle.diagnosis.uncertainty import sized_excess, sizing_guard
 
     duration, fs, chans = sim
-    done = Future()
-    done.set_result(first_fit_run(at_speed, location, duration, fs, chans))
+    early = start_fit(at_speed, location, duration, fs, chans, model_form=False)
     lines = analysis.families[location]
-    model = fit_analysis(frame.record(done.result()[1]), at_speed, analysis, settings)
+    model = fit_analysis(frame.record(early.first.result()), at_speed, analysis, settings)
     per_line = sized_excess(model, location).sum(axis=0)  # what the severity fit matches, per line
     measured = sized_excess(analysis, location).sum(axis=0)
     guard, detection = sizing_guard(analysis, location), analysis.guard()
@@ -198,7 +196,7 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
         f"generator torque {ctrl.generator_torque:.4g} N·m, pitch {ctrl.pitch_deg:.2g}°, held)"
     )
     if keep.all() or not keep.any():
-        return analysis, done, f"severity model: {point}"
+        return analysis, early, f"severity model: {point}"
     families = {**analysis.families, location: lines[keep]}
     hz = ", ".join(f"{x * frame.carrier_hz:.3g}" for x in lines[keep])
     note = (
@@ -207,7 +205,7 @@ def measurable_family(analysis, at_speed, location: str, settings, sim, frame):
         "on the others the model's line at the fitted size lies under the record's floor (its noise, "
         "or the wind's own excitation of the drivetrain)"
     )
-    return replace(analysis, families=families), done, note
+    return replace(analysis, families=families), early, note
 
 
 def kept_lines(model: np.ndarray, measured: np.ndarray, floor: np.ndarray) -> np.ndarray:
