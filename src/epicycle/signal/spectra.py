@@ -10,6 +10,7 @@ which a sinusoid of amplitude A shows ``A²/2``; amplitudes are peak values, ``A
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,12 +156,28 @@ def psd(
     from scipy import signal as ss
 
     a = _signals(x, axis)
+    if method == "periodogram" and scaling == "density":  # scipy's periodogram, its set-up kept
+        n = a.shape[axis]
+        p = _periodogram(n, float(fs), window).spectrogram(
+            a, detr=detrend or None, p0=0, p1=1, k_offset=n // 2, axis=axis
+        )
+        return _periodogram(n, float(fs), window).f, np.take(p, 0, axis=-1)
     if method == "periodogram":
         return ss.periodogram(a, fs=fs, window=window, detrend=detrend, scaling=scaling, axis=axis)
     if method == "welch":
         seg = nperseg or max(a.shape[axis] // 8, 8)
         return ss.welch(a, fs=fs, window=window, nperseg=seg, detrend=detrend, scaling=scaling, axis=axis)
     raise ValueError(f"method must be 'periodogram' or 'welch' (got {method!r})")
+
+
+@functools.lru_cache(maxsize=16)
+def _periodogram(n: int, fs: float, window: str | tuple):
+    """The one-segment :class:`scipy.signal.ShortTimeFFT` that :func:`scipy.signal.periodogram`
+    builds on each call ("density" scaling), built once per length, rate and window: building it
+    (the window, and its PSD factor summed in a Python loop) took 3× the FFT of a 60 s record."""
+    from scipy import signal as ss
+
+    return ss.ShortTimeFFT(ss.get_window(window, n), hop=n, fs=fs, fft_mode="onesided2X", scale_to="psd")
 
 
 def amplitude_spectrum(
