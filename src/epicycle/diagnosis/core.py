@@ -203,6 +203,8 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     detected = any(r > 1 for r in ratios.values())
     own = {loc: a.own_statistics[loc] / a.own_thresholds[loc] for loc in LOCATIONS}
     location = max(own, key=own.get) if detected else None
+    if early is not None and early.location != location:  # a wrong guess: its runs stop
+        early.close(wait=False)
     reason = (  # "not identified: ..." until a planet is named; "planet not named: ..." withholds it
         planet_reason(config, full, settings.planet1_angle_deg)
         if location in ("planet", None)

@@ -223,11 +223,11 @@ class EarlyFit:
     short: tuple[Future, ...] = ()
     pool: ThreadPoolExecutor | None = None
 
-    def close(self) -> None:
-        """Cancel the runs not started and wait for the others (a wrong guess's: nothing runs on
-        after the diagnosis)."""
+    def close(self, wait: bool = True) -> None:
+        """Cancel the runs not started, and wait for the others (with ``wait``: nothing runs on
+        after the diagnosis; without, as soon as the guess is known wrong)."""
         if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool.shutdown(wait=wait, cancel_futures=True)
 
 
 def start_fit(
