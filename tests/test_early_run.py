@@ -1,7 +1,8 @@
-"""The severity fit's first model run, started beside the null's when the record points at a
-location (diagnosis.core.model_runs), is a run the fit would make: the diagnosis is the same
-whether the guess is right, absent or wrong (a right guess's run starts at the depth a short run
-says, so its sizes agree to the fit's accuracy; a wrong guess's run is not used)."""
+"""The severity fit's runs started beside the null's when the record points at a location
+(diagnosis.core.model_runs, diagnosis.model.start_fit) are runs the fit would make: the diagnosis
+is the same whether the guess is right, absent or wrong (a right guess's first run starts at the
+depth a short run says, and its model-form runs sit there, so its sizes and intervals agree to
+the fit's accuracy; a wrong guess's runs are not used)."""
 
 from __future__ import annotations
 
@@ -54,6 +55,12 @@ def test_right_absent_and_wrong_guesses_give_one_diagnosis(case, monkeypatch):
         k: v for k, v in absent.items() if k not in SIZES
     }
     assert right["severity"] == pytest.approx(absent["severity"], rel=0.005)
+    # the model-form runs at the scouted depth, not the one step's: the intervals as well, and the
+    # crack (its fit stops on a step under 2 %, and is moved to the fitted depth at first order:
+    # 1.4 % measured)
+    for key in ("severity_interval", "te_area_interval"):
+        assert right[key] == pytest.approx(absent[key], rel=0.01), key
+    assert right["crack_equivalent"] == pytest.approx(absent["crack_equivalent"], rel=0.02)
     monkeypatch.setattr(core, "GUESS_SCORE", 3.0)
     monkeypatch.setattr(core, "likely_location", lambda *a: ("sun", 50.0))
     assert diagnosis(case) == absent and used == ["ring", "sun"]  # wrong: run, then not used

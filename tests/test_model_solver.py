@@ -39,6 +39,7 @@ def _defect_signal(config, location, depth, channel, duration, fs, settle):
     [
         ("paper", "ring", 20e-6, "motor_current", 3.0, 10_000.0, 1e-3),  # measured 2e-7 at 8 s
         ("nrel-5mw", "sun", 0.4e-6, "generator_current", 12.0, 500.0, 1e-2),  # 2.9e-3 at 20 s
+        ("dtu-5mw", "sun", 1e-6, "generator_current", 12.0, 711.0, 1e-2),  # RK23 here: 5.8e-4
     ],
 )
 def test_model_runs_match_a_tight_reference(preset, location, depth, channel, duration, fs, power_tol):

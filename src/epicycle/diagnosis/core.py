@@ -190,54 +190,56 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     drive, described, early = model_runs(
         in_angle, with_angle, frame, config, settings, at_speed, baseline, sim, stator
     )
-    a, null_source = null_analysis(
-        in_angle, with_angle, frame, config, settings, baseline, baselines, bins, at_speed, sim,
-        (drive, described),
-    )
-    averages, indicators = {}, dict(a.indicators)
-    if "vibration" in full.channels:
-        if full.carrier_angle is not None and planet_turns(full, at_speed) >= MIN_PLANET_TURNS:
-            averages = planet_averages(full, at_speed)
-        indicators["vibration"] = vibration_indicators(full, at_speed, averages)
-    ratios = {loc: a.statistics[loc] / a.thresholds[loc] for loc in LOCATIONS}
-    detected = any(r > 1 for r in ratios.values())
-    own = {loc: a.own_statistics[loc] / a.own_thresholds[loc] for loc in LOCATIONS}
-    location = max(own, key=own.get) if detected else None
-    if early is not None and early.location != location:  # a wrong guess: its runs stop
-        early.close(wait=False)
-    reason = (  # "not identified: ..." until a planet is named; "planet not named: ..." withholds it
-        planet_reason(config, full, settings.planet1_angle_deg)
-        if location in ("planet", None)
-        else f"not applicable: the defect is located on the {location}"
-    )
-    size = interval = planet = crack = estimate = None
-    withheld = severity_withheld(config, frame.variation) if detected and stator else ""
-    fit_on, note = a, withheld
-    if detected and not withheld and stator and is_turbine_model(config):  # diagnosis/stator_turbine.py
-        fit_on, early, note = measurable_family(a, at_speed, location, settings, sim, frame)
-    if detected and not withheld:
-        estimate = severity(
-            in_angle,
-            at_speed,
-            location,
-            fit_on,
-            settings,
-            sim_duration,
-            sim_fs,
-            chans,
-            frame,
-            along=drive,
-            early=early,
+    try:
+        a, null_source = null_analysis(
+            in_angle, with_angle, frame, config, settings, baseline, baselines, bins, at_speed, sim,
+            (drive, described),
         )
-        if estimate is not None:
-            size, interval, crack = estimate.depth, estimate.interval, estimate.crack
-        identifiable = location == "planet" and reason.startswith("not identified")
-        if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
-            planet, reason = identify_planet_from_vibration(full, at_speed, averages)
-        elif identifiable and size is not None and recording.carrier_angle is not None:
-            planet, reason = identify_planet(recording, at_speed, size, chans)
-    if early is not None:  # a wrong guess's runs too: nothing runs on after the result
-        early.close()
+        averages, indicators = {}, dict(a.indicators)
+        if "vibration" in full.channels:
+            if full.carrier_angle is not None and planet_turns(full, at_speed) >= MIN_PLANET_TURNS:
+                averages = planet_averages(full, at_speed)
+            indicators["vibration"] = vibration_indicators(full, at_speed, averages)
+        ratios = {loc: a.statistics[loc] / a.thresholds[loc] for loc in LOCATIONS}
+        detected = any(r > 1 for r in ratios.values())
+        own = {loc: a.own_statistics[loc] / a.own_thresholds[loc] for loc in LOCATIONS}
+        location = max(own, key=own.get) if detected else None
+        if early is not None and early.location != location:  # a wrong guess: its runs stop
+            early.close(wait=False)
+        reason = (  # "not identified: ..." until a planet is named; "planet not named: ..." withholds it
+            planet_reason(config, full, settings.planet1_angle_deg)
+            if location in ("planet", None)
+            else f"not applicable: the defect is located on the {location}"
+        )
+        size = interval = planet = crack = estimate = None
+        withheld = severity_withheld(config, frame.variation) if detected and stator else ""
+        fit_on, note = a, withheld
+        if detected and not withheld and stator and is_turbine_model(config):  # diagnosis/stator_turbine.py
+            fit_on, early, note = measurable_family(a, at_speed, location, settings, sim, frame)
+        if detected and not withheld:
+            estimate = severity(
+                in_angle,
+                at_speed,
+                location,
+                fit_on,
+                settings,
+                sim_duration,
+                sim_fs,
+                chans,
+                frame,
+                along=drive,
+                early=early,
+            )
+            if estimate is not None:
+                size, interval, crack = estimate.depth, estimate.interval, estimate.crack
+            identifiable = location == "planet" and reason.startswith("not identified")
+            if identifiable and "vibration" in full.channels and recording.carrier_angle is not None:
+                planet, reason = identify_planet_from_vibration(full, at_speed, averages)
+            elif identifiable and size is not None and recording.carrier_angle is not None:
+                planet, reason = identify_planet(recording, at_speed, size, chans)
+    finally:  # a wrong guess's runs too, and on an error: nothing runs on after the result
+        if early is not None:
+            early.close()
     return DiagnosisResult(
         detected=detected,
         location=location,

@@ -4,7 +4,6 @@ model-form kind) and those started before the location is decided (:class:`Early
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -42,7 +41,7 @@ MODEL_ATOL = 1e-4
 # model_method: RK23 when its right-hand-side evaluations on the probe are below this share of
 # RK45's. RK23 takes more, shorter steps for its evaluations, and each step costs an error norm, a
 # step-size update and its dense output besides: on nrel-5mw, 0.93 of RK45's evaluations took the
-# same CPU; on the paper rig (stability-limited) 0.66 took 0.6 of it
+# same CPU; on the paper rig (stability-limited) 0.66 took 0.67 of it (60 s runs)
 RK23_SHARE = 0.75
 PROBE_MESH_PERIODS = 10  # the probe's length, from the operating point
 
@@ -251,15 +250,16 @@ def start_fit(
     def first() -> Recording:  # waits for the depth, submitted before it: no deadlock
         return fit_run(equivalent_spall(config, location, depth.result()), duration, fs, chans, along)
 
-    @functools.cache
-    def configs() -> list:
-        return short_configs(config, location, depth.result())
+    first_run = pool.submit(first)
+    if not (model_form and scout is not None):
+        return EarlyFit(location, depth, first_run, (), pool)
+    configs = pool.submit(lambda: short_configs(config, location, depth.result()))
 
     def short(i: int) -> Recording:
-        return short_record(configs()[i], location, scout[0].frequencies, scout[1], fs, chans, duration)
+        run = configs.result()[i]
+        return short_record(run, location, scout[0].frequencies, scout[1], fs, chans, duration)
 
-    first_run = pool.submit(first)
-    n = len(perturbations(config)) + 2 if model_form and scout is not None else 0
+    n = len(perturbations(config)) + 2  # short_configs's
     return EarlyFit(location, depth, first_run, tuple(pool.submit(short, i) for i in range(n)), pool)
 
 

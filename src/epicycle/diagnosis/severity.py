@@ -190,50 +190,63 @@ def severity(
     def short(config) -> LineAnalysis:  # at the mean speed, after settling, in the record's domain
         return analysed(short_record(config, location, analysis.frequencies, frame, fs, chans, duration))
 
-    def crack_fit(at: float, nominal: Future) -> float | None:
+    def crack_fit(at: float, nominal: Future, first_run=None):
         # the equivalent crack: the loss whose run of the model-form runs' kind carries the power
         # of the nominal one (``nominal``, the spall at ``at``), from the loss whose first-order TE
-        # area is the spall's (CRACK_ITERATIONS runs; as the record's speed varies, crack and
-        # spall on one gear are taken to follow the profile alike); None when the nominal run has
-        # no excess on the family
-        first = first_crack_loss(at_speed, location, at)
+        # area is the spall's (CRACK_ITERATIONS runs, the first ``first_run`` when it was started;
+        # as the record's speed varies, crack and spall on one gear are taken to follow the
+        # profile alike); (loss, its last run as (loss, analysis)), the loss None when the
+        # nominal run has no excess on the family
+        first, last = first_crack_loss(at_speed, location, at), []
 
         def crack(loss: float) -> float:
-            if started and loss == first:
-                runs["crack"] = (loss, analysed(started[1].result()))
+            if first_run is not None and loss == first:
+                last[:] = [(loss, analysed(first_run.result()))]
             else:
-                runs["crack"] = (loss, short(equivalent_crack(at_speed, location, loss)))
-            return power(runs["crack"][1])
+                last[:] = [(loss, short(equivalent_crack(at_speed, location, loss)))]
+            return power(last[0][1])
 
         target = power(nominal.result())
-        return fit_size(crack, target, first, MAX_CRACK_LOSS, CRACK_ITERATIONS) if target > 0 else None
+        if target <= 0:
+            return None, None
+        return fit_size(crack, target, first, MAX_CRACK_LOSS, CRACK_ITERATIONS), last[0]
 
     # the solver and the kernel release the GIL: on two cores the runs go side by side
     with ThreadPoolExecutor(max_workers=2) as pool:
         if started:  # analysed, and the crack fitted, while the first run ends
-            varied = [pool.submit(lambda: analysed(started[0].result()))]
-            cracked = pool.submit(crack_fit, start, varied[0])  # after the nominal: no deadlock
-            varied += [pool.submit(lambda r=r: analysed(r.result())) for r in started[2:]]
+            early_varied = [pool.submit(lambda: analysed(started[0].result()))]
+            early_crack = pool.submit(crack_fit, start, early_varied[0], started[1])
+            early_varied += [pool.submit(lambda r=r: analysed(r.result())) for r in started[2:]]
         depth = fit_size(spall, measured, start, math.inf, 1 if linear else FIT_ITERATIONS)
+        # the one step's depth (the fitted one in a mesh that is not linear), the first run's power
+        step, at_start = depth, power(runs["spall"][1]) if depth is not None else 0.0
+        # a step that went far: in a linear mesh a second run at its depth corrects it (one step's
+        # error ≈ 1.1 % per unit of log(step/start) on the paper rig's ring: SECOND_STEP_LOG keeps
+        # it under 0.35 %), and the model-form runs started at the first depth are not used (the
+        # family's power is not ∝ depth² where the healthy model's lines touch it)
+        far = depth is not None and abs(math.log(step / start)) >= SECOND_STEP_LOG
+        if depth is None or (started and far):
+            for run in (*early_varied, early_crack) if started else ():
+                run.cancel()
+            early.close(wait=False)
         if depth is None:
             return None
-        # the one step's depth and the first run's power; the depth the model-form runs sit at
-        step, at_start = depth, power(runs["spall"][1])
-        at = start if started else step
-        # a linear mesh's one step, corrected by a second run at its depth, when the step went
-        # far (one step's error ≈ 1.1 % per unit of log(step/start) on the paper rig's ring:
-        # SECOND_STEP_LOG keeps it under 0.35 %)
-        far = abs(math.log(step / start)) >= SECOND_STEP_LOG
         second = pool.submit(spall, step) if linear and far else None
-        if not started:  # the model-form runs in the pool, the crack fit in this thread
+        reuse = bool(started) and not far
+        at = start if reuse else step
+        if reuse:
+            varied, (loss, crack_run) = early_varied, early_crack.result()
+        else:  # the model-form runs in the pool, the crack fit in this thread
             nominal, _, *others = short_configs(at_speed, location, at)
             varied = [pool.submit(short, config) for config in (nominal, *others)]
-        loss = cracked.result() if started else crack_fit(at, varied[0])
+            loss, crack_run = crack_fit(at, varied[0])
         if second is not None:
             depth = secant_depth((start, at_start), (step, second.result()), measured)
         if loss is not None and loss < MAX_CRACK_LOSS:  # moved to the fitted depth, to first
             loss = min(loss * depth / at, MAX_CRACK_LOSS)  # order; at the ceiling it stays "≥"
         varied = [run.result() for run in varied]
+    if crack_run is not None:
+        runs["crack"] = crack_run
     return assess(
         analysis, location, at_speed, depth, loss, runs, varied, settings.seed + 1, MAX_CRACK_LOSS, at
     )

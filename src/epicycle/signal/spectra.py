@@ -156,12 +156,11 @@ def psd(
     from scipy import signal as ss
 
     a = _signals(x, axis)
-    if method == "periodogram" and scaling == "density":  # scipy's periodogram, its set-up kept
+    if method == "periodogram" and scaling == "density" and _hashable(window):  # its set-up kept
         n = a.shape[axis]
-        p = _periodogram(n, float(fs), window).spectrogram(
-            a, detr=detrend or None, p0=0, p1=1, k_offset=n // 2, axis=axis
-        )
-        return _periodogram(n, float(fs), window).f, np.take(p, 0, axis=-1)
+        sft = _periodogram(n, float(fs), window)
+        p = sft.spectrogram(a, detr=detrend or None, p0=0, p1=1, k_offset=n // 2, axis=axis)
+        return sft.f.copy(), np.take(p, 0, axis=-1)
     if method == "periodogram":
         return ss.periodogram(a, fs=fs, window=window, detrend=detrend, scaling=scaling, axis=axis)
     if method == "welch":
@@ -170,7 +169,15 @@ def psd(
     raise ValueError(f"method must be 'periodogram' or 'welch' (got {method!r})")
 
 
-@functools.lru_cache(maxsize=16)
+def _hashable(window) -> bool:
+    try:
+        hash(window)
+    except TypeError:  # a window given with a list of parameters
+        return False
+    return True
+
+
+@functools.lru_cache(maxsize=8)
 def _periodogram(n: int, fs: float, window: str | tuple):
     """The one-segment :class:`scipy.signal.ShortTimeFFT` that :func:`scipy.signal.periodogram`
     builds on each call ("density" scaling), built once per length, rate and window: building it
