@@ -147,11 +147,13 @@ def severity(
     backlash) the spall's power is nearly ∝ depth²: one run gives a step, and when the step moved
     the depth by more than ``e^±SECOND_STEP_LOG`` a second run there corrects it
     (:func:`secant_depth`) beside the model-form runs; otherwise :func:`fit_size` iterates.
-    The model-form runs (:func:`epicycle.diagnosis.model.short_configs`: the nominal model, each of
-    :func:`epicycle.diagnosis.uncertainty.perturbations`, the crack fit's first) are shorter
+    The model-form runs (:func:`epicycle.diagnosis.model.short_configs`: the nominal model, the
+    crack fit's first, the nominal model with each of
+    :func:`epicycle.diagnosis.uncertainty.perturbations`) are shorter
     (:func:`epicycle.diagnosis.model.short_record`) and sit at one depth: the first run's when
-    ``early`` started them, else the one step's. The equivalent crack is the loss whose run of that
-    kind carries the nominal run's power; its power is not quadratic in its loss:
+    ``early`` started them and the fitted depth stayed within ``e^±SECOND_STEP_LOG`` of it, else
+    the one step's (the fitted one in a mesh that is not linear). The equivalent crack is the loss
+    whose run of that kind carries the nominal run's power; its power is not quadratic in its loss:
     ``CRACK_ITERATIONS`` runs, from the loss whose first-order TE area is the spall's, then moved
     by the fitted depth over theirs (first order). With ``along`` (a
     :class:`~epicycle.diagnosis.profile.ProfileDrive`: the record's speed varies) the spall fit's

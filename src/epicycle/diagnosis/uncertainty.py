@@ -380,11 +380,11 @@ def assess(
 
     ``runs`` holds the fits' last model runs (size, analysis) under "spall" and "crack" (the
     crack's a run of the same kind as ``varied``'s); ``varied`` the analyses of the model with the
-    spall at ``nominal_depth`` (the fit's step; ``depth`` when not given), first as configured (the
-    nominal run the others are compared with), then with each of :func:`perturbations` applied,
-    in that order. The depth's
-    interval combines the noise (:func:`noise_spread`) and the
-    parameters (:func:`model_spread`, the depth ∝ √power) by :func:`widen`; the crack's loss gets the
+    spall at ``nominal_depth`` (where the severity fit put them; ``depth`` when not given), first as
+    configured (the nominal run the others are compared with), then with each of
+    :func:`perturbations` applied, in that order. The depth's interval combines the noise
+    (:func:`noise_spread`) and the parameters (:func:`model_spread`, the depth ∝ √power) by
+    :func:`widen`; the crack's loss gets the
     same relative interval (capped at ``ceiling``). The TE area comes from the family's *low lines*
     (below half the mesh frequency): a short pulse train puts power ∝ area² on its low harmonics
     whatever its shape, so ``A = A_spall·√(measured / model)`` over those lines, with the fit's
