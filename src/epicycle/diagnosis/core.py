@@ -175,18 +175,9 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
     in_angle = frame.record(recording, angle)
     carrier_hz = frame.carrier_hz
     logger.debug("%s: carrier %.6g Hz from the %s", recording.source, carrier_hz, source)
-    at_speed = config_at_speed(config.with_defects(), carrier_hz)
-    method = {"solver.method": model_method(at_speed)}  # every model run derives from these two
-    config, at_speed = config.with_overrides(method), at_speed.with_overrides(method)
-    gs = config.gear_set
-    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
-    lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
-    sim_duration = settings.severity_duration or max(SEVERITY_PERIODS / lowest, 2.0)
-    sim_fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
-    sim_fs = turbine_model_rate(config, sim_fs)  # a turbine's: whole samples per controller period
-    chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
+    config, at_speed, sim = model_setup(config, carrier_hz, recording, settings)
+    sim_duration, sim_fs, chans = sim
     with_angle = replace(recording, carrier_angle=angle)  # the tacholess angle too: profiles follow it
-    sim = (sim_duration, sim_fs, chans)
     drive, described, early = model_runs(
         in_angle, with_angle, frame, config, settings, at_speed, baseline, sim, stator
     )
@@ -267,6 +258,25 @@ def _diagnose(full, config, baseline, settings: DiagnosisSettings, baselines=(),
         spectrum=a.spectra,
         null_source=null_source,
     )
+
+
+def model_setup(config, carrier_hz: float, recording, settings):
+    """The configuration and its steady version at ``carrier_hz`` (``at_speed``, healthy) that
+    every model run derives from, their solver's method the diagnosis's
+    (:func:`~epicycle.diagnosis.model.model_method`), and the runs' (duration, rate, channels):
+    ``SEVERITY_PERIODS`` of the lowest defect frequency (at least 2 s), 8 samples per period of
+    the highest mesh harmonic read plus one (at least 500 Hz, at most the record's), the record's
+    channels that are not constant."""
+    at_speed = config_at_speed(config.with_defects(), carrier_hz)
+    method = {"solver.method": model_method(at_speed)}
+    gs = config.gear_set
+    ff = fault_frequencies(gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.n_planets, carrier_hz)
+    lowest = min(ff[DEFECT_FREQUENCY[loc]] for loc in LOCATIONS)
+    duration = settings.severity_duration or max(SEVERITY_PERIODS / lowest, 2.0)
+    fs = min(recording.fs, max(8 * (settings.mesh_harmonics + 1) * ff["mesh"], 500.0))
+    fs = turbine_model_rate(config, fs)  # a turbine's: whole samples per controller period
+    chans = [k for k, v in recording.channels.items() if np.ptp(v) > 0]
+    return config.with_overrides(method), at_speed.with_overrides(method), (duration, fs, chans)
 
 
 def model_runs(in_angle, recording, frame, config, settings, at_speed, baseline, sim, stator: bool):

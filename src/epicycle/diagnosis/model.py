@@ -96,13 +96,13 @@ def model_method(config) -> str:
     return "RK23" if evals["RK23"] < RK23_SHARE * evals["RK45"] else "RK45"
 
 
-def model_config(config):
+def model_config(config, atol: float = MODEL_ATOL):
     """``config`` as the diagnosis runs its model: the solver's absolute tolerance raised to
-    :data:`MODEL_ATOL` (never lowered); its method is the diagnosis's choice
-    (:func:`model_method`, set once on the configuration every run derives from)."""
-    if config.solver.atol >= MODEL_ATOL:
+    ``atol`` (never lowered); its method is the diagnosis's choice (:func:`model_method`, set once
+    on the configuration every run derives from)."""
+    if config.solver.atol >= atol:
         return config
-    return config.with_overrides({"solver.atol": MODEL_ATOL})
+    return config.with_overrides({"solver.atol": atol})
 
 
 def simulated_recording(config, duration: float, fs: float, channels: Sequence[str], settle: float = 0.0):

@@ -52,6 +52,11 @@ SAMPLES_PER_TOOTH = 16  # bins of the synchronous average per mesh period
 TEMPLATE_CYCLES = 3  # planet-tooth cycles the model runs per template
 TEMPLATE_RATE = 64  # model samples per mesh period
 SUB_BINS = 8  # points per bin averaged when a template is binned
+# the templates' absolute tolerance (× each state's scale): the impacts' mesh phase needs more than
+# the severity fit's diagnosis.model.MODEL_ATOL = 1e-4, at which a planet-2 spall's lead over the
+# next planet fell from over 8 to 7.7 and a ring-flank pit's signature to 22.5 noise units, below
+# 25 (tests/test_planets.py): neither was named
+TEMPLATE_ATOL = 1e-5
 MIN_CYCLES = 6  # whole planet-tooth cycles the record must cover
 MODEL_ERROR = 0.3  # relative error of the model's signature per order, counted as noise
 NOISE_ORDERS = 5  # orders over which the noise of the average is smoothed
@@ -237,7 +242,8 @@ def flank_templates(at_speed, depth: float, chans: Sequence[str], mesh_hz: float
     for flank in FLANKS:
         spall = equivalent_defect("planet", "spall", depth, planet=1, flank=flank)
         duration = 1.05 * (TEMPLATE_CYCLES * zp + 1) / mesh_hz
-        res = simulate(model_config(at_speed.with_defects(spall)), duration, TEMPLATE_RATE * mesh_hz)
+        run = model_config(at_speed.with_defects(spall), TEMPLATE_ATOL)
+        res = simulate(run, duration, TEMPLATE_RATE * mesh_hz)
         clock = gs.ring_teeth * res["carrier_angle"] / (2 * math.pi)
         cycles = min(TEMPLATE_CYCLES, int(clock[-1] // zp))
         rows = []

@@ -123,6 +123,25 @@ def secant_depth(first: tuple[float, float], second: tuple[float, float], measur
     return d2 * (measured / p2) ** (1 / slope)
 
 
+def fit_crack(
+    run: Callable[[float], LineAnalysis], power: Callable[[LineAnalysis], float], target: float, first: float
+) -> tuple[float | None, tuple[float, LineAnalysis] | None]:
+    """The equivalent crack: the loss whose run (``run(loss)``, of the model-form runs' kind)
+    carries the power ``target`` of the nominal one, from the loss ``first`` whose first-order TE
+    area is the spall's (``CRACK_ITERATIONS`` runs; as the record's speed varies, crack and spall
+    on one gear are taken to follow the profile alike), and its last run as (loss, analysis);
+    (None, None) when the nominal run has no excess on the family (``target`` ≤ 0)."""
+    if target <= 0:
+        return None, None
+    last: list[tuple[float, LineAnalysis]] = []
+
+    def excess(loss: float) -> float:
+        last[:] = [(loss, run(loss))]
+        return power(last[0][1])
+
+    return fit_size(excess, target, first, MAX_CRACK_LOSS, CRACK_ITERATIONS), last[0]
+
+
 def severity(
     recording,
     at_speed,
@@ -192,26 +211,15 @@ def severity(
     def short(config) -> LineAnalysis:  # at the mean speed, after settling, in the record's domain
         return analysed(short_record(config, location, analysis.frequencies, frame, fs, chans, duration))
 
-    def crack_fit(at: float, nominal: Future, first_run=None):
-        # the equivalent crack: the loss whose run of the model-form runs' kind carries the power
-        # of the nominal one (``nominal``, the spall at ``at``), from the loss whose first-order TE
-        # area is the spall's (CRACK_ITERATIONS runs, the first ``first_run`` when it was started;
-        # as the record's speed varies, crack and spall on one gear are taken to follow the
-        # profile alike); (loss, its last run as (loss, analysis)), the loss None when the
-        # nominal run has no excess on the family
-        first, last = first_crack_loss(at_speed, location, at), []
+    def crack_fit(at: float, nominal: Future, first_run=None):  # fit_crack, from a spall at ``at``
+        first = first_crack_loss(at_speed, location, at)
 
-        def crack(loss: float) -> float:
+        def run(loss: float) -> LineAnalysis:  # the first one ``first_run`` when it was started
             if first_run is not None and loss == first:
-                last[:] = [(loss, analysed(first_run.result()))]
-            else:
-                last[:] = [(loss, short(equivalent_crack(at_speed, location, loss)))]
-            return power(last[0][1])
+                return analysed(first_run.result())
+            return short(equivalent_crack(at_speed, location, loss))
 
-        target = power(nominal.result())
-        if target <= 0:
-            return None, None
-        return fit_size(crack, target, first, MAX_CRACK_LOSS, CRACK_ITERATIONS), last[0]
+        return fit_crack(run, power, power(nominal.result()), first)
 
     # the solver and the kernel release the GIL: on two cores the runs go side by side
     with ThreadPoolExecutor(max_workers=2) as pool:
