@@ -43,7 +43,7 @@ import numpy as np
 warnings.simplefilter("ignore")
 
 from epicycle import load_preset, simulate  # noqa: E402
-from epicycle.config import Spall  # noqa: E402
+from epicycle.config import Spall, parse_override  # noqa: E402
 from epicycle.diagnosis import diagnose  # noqa: E402
 from epicycle.diagnosis.angle import tracking_hz  # noqa: E402
 from epicycle.diagnosis.swing import carrier_swing, swing_inputs, swing_profile  # noqa: E402
@@ -169,7 +169,7 @@ def main() -> None:
     )
     args = ap.parse_args()
     locations = args.locations.split(",")
-    overrides = dict(item.split("=", 1) for item in args.set)
+    overrides = dict(parse_override(item) for item in args.set)  # typed, as the CLI's --set
     base = load_preset(args.preset, {"solver.initial_state": "operating_point", **overrides})
     ranges = dict(RANGES[args.preset])
     if args.planet_um:

@@ -56,7 +56,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from mismatch import SHAPES, mismatched_defect, perturbed_config, te_area  # noqa: E402
 
 from epicycle import load_preset, simulate  # noqa: E402
-from epicycle.config import Spall  # noqa: E402
+from epicycle.config import Spall, parse_override  # noqa: E402
 from epicycle.diagnosis import DiagnosisSettings, analyse, diagnose  # noqa: E402
 from epicycle.diagnosis.angle import angle_frame  # noqa: E402
 from epicycle.diagnosis.lines import DEFECT_FREQUENCY, LOCATIONS, line_families  # noqa: E402
@@ -358,7 +358,7 @@ def main() -> None:
     )
     ap.add_argument("--seed", type=int, default=10_000, help="seed of the draws (held-out: ≥ 10 000)")
     args = ap.parse_args()
-    overrides = dict(item.split("=", 1) for item in args.set)
+    overrides = dict(parse_override(item) for item in args.set)  # typed, as the CLI's --set
     base = load_preset("paper", {"solver.initial_state": "operating_point", **overrides})
     rng = np.random.default_rng(args.seed)
     tally = {
