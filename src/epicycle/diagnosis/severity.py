@@ -130,7 +130,16 @@ def fit_crack(
     carries the power ``target`` of the nominal one, from the loss ``first`` whose first-order TE
     area is the spall's (``CRACK_ITERATIONS`` runs; as the record's speed varies, crack and spall
     on one gear are taken to follow the profile alike), and its last run as (loss, analysis);
-    (None, None) when the nominal run has no excess on the family (``target`` ≤ 0)."""
+    (None, None) when the nominal run has no excess on the family (``target`` ≤ 0).
+
+    Examples
+    --------
+    A "run" whose power grows as loss²: two runs, the second at the answer.
+
+    >>> loss, (last, _) = fit_crack(lambda loss: loss, lambda a: 3.0 * a**2, 0.12, 0.1)
+    >>> round(loss, 9), round(last, 9)
+    (0.2, 0.2)
+    """
     if target <= 0:
         return None, None
     last: list[tuple[float, LineAnalysis]] = []
