@@ -64,3 +64,22 @@ def test_right_absent_and_wrong_guesses_give_one_diagnosis(case, monkeypatch):
     monkeypatch.setattr(core, "GUESS_SCORE", 3.0)
     monkeypatch.setattr(core, "likely_location", lambda *a: ("sun", 50.0))
     assert diagnosis(case) == absent and used == ["ring", "sun"]  # wrong: run, then not used
+
+
+@pytest.mark.parametrize("guess", [True, False])
+def test_a_fit_that_finds_no_size_gives_none(case, monkeypatch, guess):
+    # a model run with no excess on the family: the fit has no size to give (fit_size None), with
+    # or without runs started early; the rest of the diagnosis stands
+    import epicycle.diagnosis.core as core
+    import epicycle.diagnosis.severity as severity
+
+    fit_size = severity.fit_size
+
+    def no_spall(f, *a, **k):
+        return None if f.__name__ == "spall" else fit_size(f, *a, **k)
+
+    monkeypatch.setattr(severity, "fit_size", no_spall)
+    if not guess:
+        monkeypatch.setattr(core, "GUESS_SCORE", np.inf)
+    got = diagnosis(case)
+    assert got["location"] == "ring" and got["severity"] is None and got["severity_interval"] is None

@@ -244,8 +244,8 @@ def severity(
         # it under 0.35 %), and the model-form runs started at the first depth are not used (the
         # family's power is not ∝ depth² where the healthy model's lines touch it)
         far = depth is not None and abs(math.log(step / start)) >= SECOND_STEP_LOG
-        if depth is None or (started and far):
-            for run in (*early_varied, early_crack) if started else ():
+        if started and (depth is None or far):
+            for run in (*early_varied, early_crack):
                 run.cancel()
             early.close(wait=False)
         if depth is None:
